@@ -1,0 +1,1 @@
+"""Linear solvers for the variable-coefficient pressure equation ∇·(β∇φ) = b."""

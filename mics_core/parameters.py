@@ -1,0 +1,148 @@
+"""Physical parameters and solver settings as small frozen value objects (SI units).
+
+Defaults are documented here once; every module that uses a setting reads it from these
+objects, never from globals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+
+class GravityPlacement(Enum):
+    """Where the mixture's body force (ρ − ρ_f) g goes (SPEC.md §2 [choice]).
+
+    PARTICLE_EQUATION (default): no gravity on the grid; the submerged weight (σ − ρ_f) V g is the
+        second term of eq. (13).
+    GRID: F = (1 − ρ_f/ρ) g applied at the faces with the pressure gradient (balanced force,
+        SPEC §3 step 1–2); eq. (13) then carries no gravity term.
+    """
+
+    PARTICLE_EQUATION = "particle_equation"
+    GRID = "grid"
+
+
+class FaceInterpolation(Enum):
+    """Interpolation of predicted centre velocities u* to faces (SPEC §4.2)."""
+
+    LINEAR = "linear"  # û*_{i+½} = ½(u*_i + u*_{i+1})  (default)
+    CUBIC = "cubic"  # 4-point: (−u_{i−1} + 9u_i + 9u_{i+1} − u_{i+2})/16
+
+
+class Preconditioner(Enum):
+    """Preconditioner of the Bi-CGSTAB pressure solve (SPEC §4.3)."""
+
+    NONE = "none"
+    JACOBI = "jacobi"
+    MULTIGRID = "multigrid"  # default: one geometric V-cycle
+
+
+@dataclass(frozen=True)
+class FluidProperties:
+    """The carrier fluid.
+
+    Parameters
+    ----------
+    density : float
+        ρ_f [kg/m³] (default water, 1000).
+    kinematic_viscosity : float
+        ν [m²/s] (default 1e-6).
+    gravity : tuple of float
+        (g_x, g_y) [m/s²] (default (0, −9.8)).
+    """
+
+    density: float = 1000.0
+    kinematic_viscosity: float = 1.0e-6
+    gravity: tuple[float, float] = (0.0, -9.8)
+
+    @property
+    def dynamic_viscosity(self) -> float:
+        """μ_f = ρ_f ν [Pa·s]."""
+        return self.density * self.kinematic_viscosity
+
+
+@dataclass(frozen=True)
+class PressureSettings:
+    """C-HSMAC and Bi-CGSTAB settings (SPEC §4.3).
+
+    Parameters
+    ----------
+    divergence_tolerance : float
+        D₀ [1/s]: C-HSMAC stops when max |div û| < D₀ in every cell.
+    solver_tolerance : float
+        ε_φ: relative residual ‖r‖₂/‖b‖₂ asked of the first Bi-CGSTAB solve.
+    tightening : float
+        α < 1: the k-th solve is asked for α^k ε_φ.
+    max_outer_iterations : int
+        C-HSMAC iterations before the step fails.
+    max_inner_iterations : int
+        Bi-CGSTAB iterations per solve before it is declared unconverged.
+    preconditioner : Preconditioner
+    """
+
+    divergence_tolerance: float = 1.0e-6
+    solver_tolerance: float = 1.0e-3
+    tightening: float = 0.1
+    max_outer_iterations: int = 20
+    max_inner_iterations: int = 200
+    preconditioner: Preconditioner = Preconditioner.MULTIGRID
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Time stepping and discretisation choices.
+
+    Parameters
+    ----------
+    time_step : float
+        Δt [s].
+    courant_limit : float
+        Largest allowed max|u|Δt/Δx (QSI stability, SPEC §3); exceeding it stops the run.
+    pressure : PressureSettings
+    face_interpolation : FaceInterpolation
+    gravity_placement : GravityPlacement
+    """
+
+    time_step: float
+    courant_limit: float = 1.0
+    pressure: PressureSettings = field(default_factory=PressureSettings)
+    face_interpolation: FaceInterpolation = FaceInterpolation.LINEAR
+    gravity_placement: GravityPlacement = GravityPlacement.PARTICLE_EQUATION
+
+
+class ContactEnd(Enum):
+    """Which rule ends a DEM contact (SPEC §6); the measured restitution depends on it."""
+
+    OVERLAP = "overlap"  # contact ends when the overlap returns to zero (default)
+    FORCE = "force"  # contact ends when the normal force k δ + η δ̇ returns to zero
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """Linear spring–dashpot–Coulomb contacts (Cundall & Strack 1979, SPEC §6), per metre of span.
+
+    Parameters
+    ----------
+    normal_stiffness : float
+        k_n [N/m per m of span] (default 1e6, 10 mm gravel).
+    restitution : float
+        e ∈ (0, 1]; η_n = 2ζ√(m_eff k_n), ζ = −ln e/√(π² + ln² e) (default 0.3).
+    tangential_stiffness_ratio : float
+        k_t / k_n (default 2/7, the ratio that makes normal and tangential periods equal for discs).
+    friction : float
+        Coulomb coefficient μ_c (default 0.5).
+    tangential_damping : bool
+        Apply a tangential dashpot η_t = η_n √(k_t/k_n) (default True).
+    substeps : int or None
+        Fixed number of contact sub-steps per fluid step; None picks Δt_s ≤ t_c/20.
+    contact_end : ContactEnd
+    """
+
+    normal_stiffness: float = 1.0e6
+    restitution: float = 0.3
+    tangential_stiffness_ratio: float = 2.0 / 7.0
+    friction: float = 0.5
+    tangential_damping: bool = True
+    substeps: int | None = None
+    contact_end: ContactEnd = ContactEnd.OVERLAP
