@@ -71,7 +71,8 @@ class IncipientMotionCase:
     initial_gap : gap above the pocket at the start of settling, in d (default 0.05).
     pressure_drop_ratio : r = ΔP/(ρ_s g d) (paper 1.02), ρ_s the particle density [choice].
     time_step : Δt [s] (paper 2e-4); None = Courant-limited from ``courant_number``.
-    courant_number : target max|u|Δt/Δx when ``time_step`` is None.
+    courant_number : when ``time_step`` is None, Δt = courant_number · Δx / √(ΔP/ρ_f) (the paper's
+        Δt is 0.08 on this scale); the run still checks max|u|Δt/Δx ≤ 1 every step.
     forcing_steps : maximum number of forcing steps (paper 2000).
     gravity_placement : SPEC §2 choice. reference_velocity : SPEC §8 choice.
     contact, pressure, settling, onset : nested settings.
@@ -92,7 +93,7 @@ class IncipientMotionCase:
     initial_gap: float = 0.05
     pressure_drop_ratio: float = 1.02
     time_step: float | None = 2.0e-4
-    courant_number: float = 0.3
+    courant_number: float = 0.08
     forcing_steps: int = 2000
     gravity_placement: GravityPlacement = GravityPlacement.PARTICLE_EQUATION
     reference_velocity: ReferenceVelocity = ReferenceVelocity.CENTRE_HEIGHT
@@ -139,3 +140,128 @@ TIME_SERIES_UNITS: dict[str, str] = {
 
 EVENT_NAMES: tuple[str, ...] = ("t_D", "t_D_star", "t_C1", "t_C2")
 """Event times [s] after the forcing starts; NaN when the event did not happen in the run."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Geometry and scales
+# ---------------------------------------------------------------------------------------------
+
+import math  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from ..boundary import BoundaryConditions, Side  # noqa: E402
+from ..grid import Grid  # noqa: E402
+from ..parameters import FluidProperties  # noqa: E402
+from ..state import ParticleSet  # noqa: E402
+
+
+@dataclass(frozen=True)
+class IncipientMotionSetup:
+    """Everything a run needs, derived from an :class:`IncipientMotionCase` by :func:`build`.
+
+    grid : the Cartesian grid (L = domain_length·d, H = domain_height·d, d/Δx = cells_per_diameter).
+    settling_boundaries : periodic x without pressure drop, no-slip floor, free-slip lid.
+    forcing_boundaries : the same with ΔP = r ρ_s g d along x.
+    fluid : water properties and gravity (0, −g).
+    particles : bed discs (fixed) followed by the mobile disc, at their initial positions.
+    mobile_index, upstream_index, downstream_index : indices into ``particles`` of the mobile disc
+        and of the two bed discs forming its pocket (upstream = smaller x).
+    time_step : Δt [s]. pressure_drop : ΔP [Pa]. submerged_weight : |F_G| [N/m].
+    time_scale : √(d/g) [s]. velocity_scale : √(g d) [m/s].
+    """
+
+    grid: Grid
+    settling_boundaries: BoundaryConditions
+    forcing_boundaries: BoundaryConditions
+    fluid: FluidProperties
+    particles: ParticleSet
+    mobile_index: int
+    upstream_index: int
+    downstream_index: int
+    time_step: float
+    pressure_drop: float
+    submerged_weight: float
+    time_scale: float
+    velocity_scale: float
+
+
+def pocket_height(diameter: float, bed_diameter: float) -> float:
+    """Height [m] of the centre of a disc of ``diameter`` resting on two touching bed discs of
+    ``bed_diameter`` above the bed-disc centres: √(((d + K)/2)² − (K/2)²)."""
+    return math.sqrt((0.5 * (diameter + bed_diameter)) ** 2 - (0.5 * bed_diameter) ** 2)
+
+
+def pressure_drop(case: IncipientMotionCase) -> float:
+    """ΔP = r ρ_s g d [Pa] with ρ_s the particle density (SPEC §8 [choice])."""
+    particle_density = case.specific_gravity * case.fluid_density
+    return case.pressure_drop_ratio * particle_density * case.gravity * case.particle_diameter
+
+
+def time_step(case: IncipientMotionCase) -> float:
+    """Δt [s]: ``case.time_step`` if set, else ``courant_number`` · Δx / U_P with the pressure-drop
+    velocity U_P = √(ΔP/ρ_f). (The paper's Δt = 2e-4 s at 8 cells per diameter is a Courant number
+    of 0.08 on U_P = 0.5 m/s.)"""
+    if case.time_step is not None:
+        return case.time_step
+    dx = case.particle_diameter / case.cells_per_diameter
+    velocity = math.sqrt(max(pressure_drop(case), 1e-300) / case.fluid_density)
+    return case.courant_number * dx / velocity
+
+
+def build(case: IncipientMotionCase) -> IncipientMotionSetup:
+    """Grid, boundaries, particles and scales of the incipient-motion case (SPEC §8)."""
+    d = case.particle_diameter
+    bed_d = case.bed_diameter_ratio * d
+    length, height = case.domain_length * d, case.domain_height * d
+    nx = round(case.domain_length * case.cells_per_diameter)
+    ny = round(case.domain_height * case.cells_per_diameter)
+    if not math.isclose(nx, case.domain_length * case.cells_per_diameter, abs_tol=1e-9):
+        raise ValueError(
+            f"domain_length × cells_per_diameter must be a whole number of cells, got {case.domain_length} × {case.cells_per_diameter}"
+        )
+    if not math.isclose(ny, case.domain_height * case.cells_per_diameter, abs_tol=1e-9):
+        raise ValueError(
+            f"domain_height × cells_per_diameter must be a whole number of cells, got {case.domain_height} × {case.cells_per_diameter}"
+        )
+    if case.bed_particles * bed_d > length * (1 + 1e-12):
+        raise ValueError(
+            f"{case.bed_particles} bed discs of {bed_d} m do not fit in a domain of length {length} m"
+        )
+    if not 1 <= case.pocket < case.bed_particles:
+        raise ValueError(f"pocket must lie between bed discs 1 and {case.bed_particles}, got {case.pocket}")
+    grid = Grid(nx, ny, length, height)
+    settling = BoundaryConditions(Side.periodic(), Side.periodic(), Side.no_slip(), Side.free_slip())
+    drop = pressure_drop(case)
+    forcing = settling.with_pressure_drop(drop)
+    fluid = FluidProperties(case.fluid_density, case.kinematic_viscosity, (0.0, -case.gravity))
+
+    bed_x = 0.5 * bed_d + bed_d * np.arange(case.bed_particles)
+    bed = np.column_stack([bed_x, np.full(case.bed_particles, 0.5 * bed_d)])
+    upstream, downstream = case.pocket - 1, case.pocket
+    mobile_x = 0.5 * (bed_x[upstream] + bed_x[downstream])
+    mobile_y = 0.5 * bed_d + pocket_height(d, bed_d) + case.initial_gap * d
+    if mobile_y + 0.5 * d >= height:
+        raise ValueError("the mobile disc does not fit below the lid")
+    positions = np.vstack([bed, [[mobile_x, mobile_y]]])
+    diameters = np.concatenate([np.full(case.bed_particles, bed_d), [d]])
+    density = case.specific_gravity * case.fluid_density
+    fixed = np.concatenate([np.ones(case.bed_particles, dtype=bool), [False]])
+    particles = ParticleSet.from_discs(positions, diameters, density, fixed)
+
+    weight = (density - case.fluid_density) * case.gravity * 0.25 * math.pi * d**2
+    return IncipientMotionSetup(
+        grid=grid,
+        settling_boundaries=settling,
+        forcing_boundaries=forcing,
+        fluid=fluid,
+        particles=particles,
+        mobile_index=case.bed_particles,
+        upstream_index=upstream,
+        downstream_index=downstream,
+        time_step=time_step(case),
+        pressure_drop=drop,
+        submerged_weight=weight,
+        time_scale=math.sqrt(d / case.gravity),
+        velocity_scale=math.sqrt(case.gravity * d),
+    )
