@@ -1,7 +1,40 @@
-"""CBP face velocities, C-HSMAC projection with Bi-CGSTAB, and the PG centre update.
+"""CBP face velocities, C-HSMAC projection with Bi-CGSTAB, and the PG face terms.
 
-INTERFACE STUB — to be implemented (see the docstrings for the contract). SPEC.md §3 steps 2–4,
-§4.2, §4.3; paper eqs. (4)–(12).
+SPEC.md §3 steps 2–4, §4.2, §4.3; paper eqs. (4)–(12). Layouts follow :mod:`mics_core.grid`
+(padded centre arrays, (2, nx+1, ny+1) face arrays). SI units: velocity m/s, pressure Pa (the
+periodic part p_per of the dynamic pressure, SPEC §2), density kg/m³, β m³/kg, accelerations m/s².
+
+Equations (face f along axis a between cells L = f−1 and R = f, spacing h_a):
+
+* Face coefficient [choice]: β_f = 2/(ρ_L + ρ_R) = 1/ρ̄_f — the same β in the Poisson operator,
+  the face update and the PG step, which keeps a resting stratified state at rest (§4.2).
+* Face velocity (eq. 4): û*_f = ½(u*_L + u*_R) (LINEAR, default) or the 4-point cubic
+  (−u_{L−1} + 9u_L + 9u_R − u_{R+1})/16 (CUBIC; uses the ghost cells the caller filled).
+* Pressure face acceleration: a_p,f = −β_f (p_R − p_L)/h_a + β_f G_a, G_a = ΔP_a/L_a on a periodic
+  axis with a pressure drop (SPEC §2: p' = p_per − G x; the mean gradient enters exactly where the
+  pressure gradient does).
+* Gravity on the grid (SPEC §2 option): a_g,f = (1 − ρ_fluid β_f) g_a.
+* Step 2: û⁰ = û* + Δt (a_p + a_g); step 4 (eq. 12, PG): u^{n+1} = u* + Δt · centre_mean(a_p + a_g),
+  every face term entering the centre as the mean of its two face values (§4.2).
+* Divergence: D_ij = (û_{i+½} − û_{i−½})/Δx + (v̂_{j+½} − v̂_{j−½})/Δy.
+* C-HSMAC (eqs. 9–11): for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve
+  ∇·(β∇φ) = D^k/Δt by Bi-CGSTAB to the relative residual α^k ε_φ; p ← p + φ;
+  û ← û − Δt β_f δφ/δx|_f.
+
+Boundary faces: periodic ends are one face holding one value; walls and inlets fix the normal
+velocity (wall 0, inlet the prescribed profile, sign +U at a low side and −U at a high side), get
+no pressure/gravity acceleration and give ∂φ/∂n = 0; outflow faces take the adjacent cell's normal
+velocity in the interpolation and have p = φ = 0 on the face (half-spacing gradient
+−β (0 − p_c)/(h/2) at a high side, −β (p_c − 0)/(h/2) at a low side). Boundary faces of
+non-periodic sides use β = 1/ρ of the adjacent cell.
+
+Singular case [choice]: without an outflow side (closed or periodic domains) the pressure
+operator has the constants as null space; the right-hand side is projected to zero mean and the
+mean of φ removed (p keeps its mean). A domain with inlets but no outflow is incompatible; the
+projection then reports ``converged = False``.
+
+Ghost cells of p after :func:`project` [choice]: periodic copy; even reflection at walls and
+inlets (∂p/∂n = 0); odd reflection at outflow sides (p = 0 on the face).
 """
 
 from __future__ import annotations
@@ -10,16 +43,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .boundary import BoundaryConditions
-from .grid import Grid
-from .parameters import FaceInterpolation, PressureSettings
+from .boundary import BoundaryConditions, BoundaryKind, InletProfile
+from .grid import GHOST, Grid
+from .kernels import pressure_kernels as pk
+from .linear.hierarchy import side_codes
+from .linear.poisson import PoissonSolver
+from .parameters import FaceInterpolation, Preconditioner, PressureSettings
 
 
 @dataclass(frozen=True)
 class PressureReport:
     """Outcome of one C-HSMAC projection.
 
-    outer_iterations : C-HSMAC iterations k performed.
+    outer_iterations : C-HSMAC iterations k performed (pressure solves).
     inner_iterations : Bi-CGSTAB iterations summed over the outer iterations.
     max_divergence : max |div û| over the cells after the last update [1/s].
     converged : max_divergence < D₀ within the allowed iterations.
@@ -31,44 +67,234 @@ class PressureReport:
     converged: bool
 
 
-def face_coefficients(density: np.ndarray, grid: Grid, boundaries: BoundaryConditions, out: np.ndarray | None = None) -> np.ndarray:
-    """β at faces = 2/(ρ_L + ρ_R) [m³/kg], shape (2, nx+1, ny+1). Boundary faces use the
-    periodic neighbour, or the adjacent cell's 1/ρ on a non-periodic side."""
-    raise NotImplementedError
+def _codes(boundaries: BoundaryConditions) -> np.ndarray:
+    return side_codes(boundaries)
+
+
+def face_coefficients(density: np.ndarray, grid: Grid, boundaries: BoundaryConditions,
+                      out: np.ndarray | None = None) -> np.ndarray:
+    """Face coefficients β_f = 2/(ρ_L + ρ_R) [m³/kg].
+
+    Parameters
+    ----------
+    density : (nx+2G, ny+2G) array
+        Padded mixture density ρ [kg/m³] (only the interior is read).
+    grid : Grid
+    boundaries : BoundaryConditions
+    out : (2, nx+1, ny+1) array, optional
+
+    Returns
+    -------
+    (2, nx+1, ny+1) array
+        β on every face; periodic ends use the wrapped pair, non-periodic boundary faces 1/ρ of
+        the adjacent cell; unused entries 0.
+    """
+    if out is None:
+        out = grid.new_face()
+    pk.face_coefficients(density, GHOST, grid.nx, grid.ny, _codes(boundaries), out)
+    return out
+
+
+def _inlet_arrays(boundaries: BoundaryConditions):
+    speed = np.zeros((2, 2))
+    parabolic = np.zeros((2, 2), dtype=np.bool_)
+    for axis in (0, 1):
+        for high in (0, 1):
+            side = boundaries.side(axis, bool(high))
+            if side.kind is BoundaryKind.INLET:
+                speed[axis, high] = side.inlet_velocity
+                parabolic[axis, high] = side.inlet_profile is InletProfile.PARABOLIC
+    return speed, parabolic
 
 
 def interpolate_to_faces(velocity: np.ndarray, grid: Grid, boundaries: BoundaryConditions, time: float,
                          interpolation: FaceInterpolation, out: np.ndarray | None = None) -> np.ndarray:
-    """û* from centre velocities (ghosts filled), shape (2, nx+1, ny+1). Boundary faces: wall 0,
-    inlet the prescribed profile, outflow the adjacent interior value, periodic the wrapped mean."""
-    raise NotImplementedError
+    """Predicted face-normal velocities û* [m/s] from the centre velocities (eq. 4, first term).
+
+    Parameters
+    ----------
+    velocity : (2, nx+2G, ny+2G) array
+        Padded centre velocity u* [m/s] with its ghost cells filled (CUBIC reads two cells beyond
+        each face).
+    grid, boundaries : Grid, BoundaryConditions
+    time : float
+        Time [s] (inlet profiles are steady; kept for time-dependent inlets).
+    interpolation : FaceInterpolation
+        LINEAR ½(u_L + u_R) or CUBIC (−u_{L−1} + 9u_L + 9u_R − u_{R+1})/16.
+    out : (2, nx+1, ny+1) array, optional
+
+    Returns
+    -------
+    (2, nx+1, ny+1) array
+        Walls 0; inlets the prescribed profile (+U on a low side, −U on a high side); outflow the
+        adjacent cell's normal velocity; periodic ends the same wrapped value.
+    """
+    if out is None:
+        out = grid.new_face()
+    speed, parabolic = _inlet_arrays(boundaries)
+    pk.interpolate_to_faces(velocity, GHOST, grid.nx, grid.ny, _codes(boundaries), speed, parabolic,
+                            interpolation is FaceInterpolation.CUBIC, out)
+    return out
+
+
+def mean_pressure_gradient(grid: Grid, boundaries: BoundaryConditions) -> np.ndarray:
+    """(G_x, G_y) = ΔP_a / L_a [Pa/m] (SPEC §2; non-zero only along periodic axes)."""
+    return np.array([boundaries.pressure_drop[0] / grid.length_x, boundaries.pressure_drop[1] / grid.length_y])
 
 
 def pressure_face_acceleration(pressure: np.ndarray, beta: np.ndarray, grid: Grid, boundaries: BoundaryConditions,
                                out: np.ndarray | None = None) -> np.ndarray:
-    """−β_f δp/δx|_f + β_f G_a at every face [m/s²], shape (2, nx+1, ny+1); G_a = ΔP_a/L_a on a
-    periodic axis with a pressure drop. Zero on faces with a fixed normal velocity."""
-    raise NotImplementedError
+    """a_p,f = −β_f δp/δx|_f + β_f G_a at every face [m/s²].
+
+    Parameters
+    ----------
+    pressure : (nx+2G, ny+2G) array
+        Padded periodic dynamic pressure p_per [Pa] (only the interior is read).
+    beta : (2, nx+1, ny+1) array
+        Face coefficients [m³/kg].
+    grid, boundaries : Grid, BoundaryConditions
+    out : (2, nx+1, ny+1) array, optional (overwritten)
+
+    Returns
+    -------
+    (2, nx+1, ny+1) array
+        Zero on faces with a fixed normal velocity (walls, inlets); half-spacing gradient to p = 0
+        on outflow faces; G_a = ΔP_a/L_a on a periodic axis with a pressure drop.
+    """
+    if out is None:
+        out = grid.new_face()
+    else:
+        out[...] = 0.0
+    codes = _codes(boundaries)
+    pk.add_face_gradient(out, pressure, GHOST, beta, grid.nx, grid.ny, grid.spacing, codes, -1.0)
+    pk.add_face_constant(out, beta, grid.nx, grid.ny, codes, mean_pressure_gradient(grid, boundaries), 0.0)
+    return out
 
 
 def gravity_face_acceleration(beta: np.ndarray, fluid_density: float, gravity: tuple[float, float], grid: Grid,
                               boundaries: BoundaryConditions, out: np.ndarray | None = None) -> np.ndarray:
-    """F_f = (1 − ρ_f β_f) g_a at every face [m/s²] (gravity on the grid, SPEC §2)."""
-    raise NotImplementedError
+    """F_f = (1 − ρ_fluid β_f) g_a at every face [m/s²] (gravity on the grid, SPEC §2).
+
+    Parameters
+    ----------
+    beta : (2, nx+1, ny+1) array
+        Face coefficients [m³/kg].
+    fluid_density : float
+        ρ_fluid [kg/m³] (the hydrostatic part ρ_fluid g y is in the dynamic pressure).
+    gravity : (float, float)
+        (g_x, g_y) [m/s²].
+    grid, boundaries : Grid, BoundaryConditions
+    out : (2, nx+1, ny+1) array, optional (overwritten)
+
+    Returns
+    -------
+    (2, nx+1, ny+1) array — zero on faces with a fixed normal velocity.
+    """
+    if out is None:
+        out = grid.new_face()
+    else:
+        out[...] = 0.0
+    pk.add_face_constant(out, beta, grid.nx, grid.ny, _codes(boundaries), np.asarray(gravity, dtype=np.float64),
+                         float(fluid_density))
+    return out
 
 
 def centre_mean(face_field: np.ndarray, grid: Grid, out: np.ndarray | None = None) -> np.ndarray:
-    """Mean of the two faces of each cell per axis, shape (2, nx, ny) (the PG average, SPEC §4.2)."""
-    raise NotImplementedError
+    """Mean of the two faces of each cell per axis, shape (2, nx, ny) (the PG average, SPEC §4.2).
+
+    ``out[a, i, j] = ½(face[a, c] + face[a, c + e_a])``; units those of ``face_field``.
+    """
+    if out is None:
+        out = np.zeros((2, grid.nx, grid.ny))
+    pk.centre_mean(face_field, grid.nx, grid.ny, out)
+    return out
 
 
 def divergence(face_velocity: np.ndarray, grid: Grid, out: np.ndarray | None = None) -> np.ndarray:
     """D_ij = (û_{i+½} − û_{i−½})/Δx + (v̂_{j+½} − v̂_{j−½})/Δy [1/s], shape (nx, ny)."""
-    raise NotImplementedError
+    if out is None:
+        out = np.zeros(grid.shape)
+    pk.divergence(face_velocity, grid.nx, grid.ny, grid.spacing, out)
+    return out
+
+
+def fill_pressure_ghosts(pressure: np.ndarray, grid: Grid, boundaries: BoundaryConditions) -> np.ndarray:
+    """Fill the ghost cells of a padded pressure in place (periodic copy; even reflection at walls
+    and inlets; odd reflection at outflow sides, p = 0 on the face). Returns ``pressure``."""
+    pk.fill_pressure_ghosts(pressure, GHOST, grid.nx, grid.ny, _codes(boundaries))
+    return pressure
+
+
+class PressureWorkspace:
+    """Preallocated buffers of :func:`project` for one grid, boundary set and preconditioner.
+
+    Holds a :class:`~mics_core.linear.poisson.PoissonSolver` (multigrid hierarchy built once; the
+    coefficients are re-coarsened in every projection because ρ changes) and the work vectors.
+    """
+
+    def __init__(self, grid: Grid, boundaries: BoundaryConditions,
+                 preconditioner: Preconditioner = Preconditioner.MULTIGRID) -> None:
+        self.grid = grid
+        self.codes = _codes(boundaries)
+        self.solver = PoissonSolver(grid, boundaries, preconditioner)
+        self.divergence = np.zeros(grid.shape)
+        self.phi = np.zeros(grid.cells)
+        self.spacing = grid.spacing
+
+    def matches(self, grid: Grid, boundaries: BoundaryConditions, preconditioner: Preconditioner) -> bool:
+        return (self.grid == grid and self.solver.preconditioner is preconditioner
+                and np.array_equal(self.codes, _codes(boundaries)))
+
+
+_WORKSPACES: dict = {}
+
+
+def workspace_for(grid: Grid, boundaries: BoundaryConditions, preconditioner: Preconditioner) -> PressureWorkspace:
+    """A cached :class:`PressureWorkspace` for this grid, boundary kinds and preconditioner."""
+    key = (grid, tuple(_codes(boundaries).ravel()), preconditioner)
+    ws = _WORKSPACES.get(key)
+    if ws is None:
+        if len(_WORKSPACES) > 16:
+            _WORKSPACES.clear()
+        ws = PressureWorkspace(grid, boundaries, preconditioner)
+        _WORKSPACES[key] = ws
+    return ws
 
 
 def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
-            boundaries: BoundaryConditions, time_step: float, settings: PressureSettings) -> PressureReport:
-    """C-HSMAC (eqs. 9–11): update ``face_velocity`` and ``pressure`` in place until
-    max|div û| < D₀. Raises nothing; the caller decides what a non-converged report means."""
-    raise NotImplementedError
+            boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
+            workspace: PressureWorkspace | None = None) -> PressureReport:
+    """C-HSMAC (eqs. 9–11): update ``face_velocity`` and ``pressure`` in place until max|div û| < D₀.
+
+    Parameters
+    ----------
+    face_velocity : (2, nx+1, ny+1) array
+        û⁰ on entry (step 2), the divergence-free û on exit [m/s].
+    pressure : (nx+2G, ny+2G) array
+        Padded p_per [Pa]: pⁿ on entry, p^{n+1} on exit, ghosts filled.
+    beta : (2, nx+1, ny+1) array
+        Face coefficients [m³/kg] from :func:`face_coefficients`.
+    grid, boundaries : Grid, BoundaryConditions
+    time_step : float
+        Δt [s].
+    settings : PressureSettings
+        D₀, ε_φ, α, iteration limits, preconditioner.
+    workspace : PressureWorkspace, optional
+        Reused buffers; a cached one per (grid, boundary kinds, preconditioner) when omitted.
+
+    Returns
+    -------
+    PressureReport
+        Raises nothing; the caller decides what a non-converged report means.
+    """
+    ws = workspace if workspace is not None else workspace_for(grid, boundaries, settings.preconditioner)
+    s = ws.solver
+    h = s.hierarchy
+    outer, inner, max_div = pk.chsmac(
+        face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
+        float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
+        int(settings.max_outer_iterations), int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps,
+        h.level_offset, h.neighbour, h.parent, h.colour, h.slot_kind, h.factor, h.boundary_factor,
+        h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.level_residual,
+        s.work, s.rhs, ws.phi, ws.divergence)
+    return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))

@@ -1,0 +1,317 @@
+"""Numba kernels of the CBP face velocities and the C-HSMAC projection (SPEC §4.2, §4.3).
+
+Layouts are those of :mod:`mics_core.grid`: padded centre arrays with ``g`` ghost layers, face
+arrays (2, nx+1, ny+1) with ``face[a, i, j]`` the low face of cell (i, j) in direction a.
+Sides are coded per [axis, high] as 0 periodic, 1 fixed normal velocity (wall/inlet), 2 outflow.
+
+Equations (paper eqs. 4–12; the face index f along axis a separates cells f−1 and f):
+
+    β_f          = 2/(ρ_{f−1} + ρ_f)                                  (face coefficient)
+    û*_f         = ½(u*_{f−1} + u*_f)   or  (−u_{f−2} + 9u_{f−1} + 9u_f − u_{f+1})/16
+    a_p,f        = −β_f (p_f − p_{f−1})/h_a + β_f G_a                 (pressure face acceleration)
+    a_g,f        = (1 − ρ_fluid β_f) g_a                               (gravity on the grid)
+    D_c          = Σ_a (û_{a, c+e_a} − û_{a, c})/h_a                  (divergence)
+    û^{k+1}_f    = û^k_f − Δt β_f (φ_f − φ_{f−1})/h_a                 (C-HSMAC correction)
+
+Boundary faces: periodic ends hold the same wrapped value; faces of walls/inlets keep their
+prescribed normal velocity (no pressure or gravity acceleration); on an outflow face p = φ = 0
+and the gradient uses the half spacing: (0 − p_c)/(h/2) at a high side, (p_c − 0)/(h/2) at a low
+side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .linear_kernels import bicgstab, remove_mean, update_coefficients
+
+PERIODIC, FIXED, OUTFLOW = 0, 1, 2
+
+
+@njit(cache=True)
+def _zero_unused(out, nx, ny):
+    """Keep the unused entries face[0, :, ny] and face[1, nx, :] at zero."""
+    for i in range(nx + 1):
+        out[0, i, ny] = 0.0
+    for j in range(ny + 1):
+        out[1, nx, j] = 0.0
+
+
+@njit(cache=True)
+def face_coefficients(density, g, nx, ny, codes, out):
+    """β_f = 2/(ρ_L + ρ_R) [m³/kg]; periodic wrap; a non-periodic boundary face takes 1/ρ of its cell."""
+    n = (nx, ny)
+    for a in range(2):
+        na = n[a]
+        ma = nx if a == 1 else ny  # tangential count
+        periodic = codes[a, 0] == PERIODIC
+        for f in range(na + 1):
+            for t in range(ma):
+                i = f if a == 0 else t
+                j = t if a == 0 else f
+                if f == 0 or f == na:
+                    if periodic:
+                        # cells n−1 and 0
+                        if a == 0:
+                            rl = density[g + nx - 1, g + j]
+                            rr = density[g, g + j]
+                        else:
+                            rl = density[g + i, g + ny - 1]
+                            rr = density[g + i, g]
+                        out[a, i, j] = 2.0 / (rl + rr)
+                    elif f == 0:
+                        out[a, i, j] = 1.0 / density[g + i, g + j]
+                    else:
+                        if a == 0:
+                            out[a, i, j] = 1.0 / density[g + nx - 1, g + j]
+                        else:
+                            out[a, i, j] = 1.0 / density[g + i, g + ny - 1]
+                else:
+                    if a == 0:
+                        rl = density[g + i - 1, g + j]
+                    else:
+                        rl = density[g + i, g + j - 1]
+                    out[a, i, j] = 2.0 / (rl + density[g + i, g + j])
+    _zero_unused(out, nx, ny)
+
+
+@njit(cache=True)
+def interpolate_to_faces(velocity, g, nx, ny, codes, inlet_speed, inlet_parabolic, cubic, out):
+    """Face-normal velocities û* [m/s] from padded centre velocities (ghosts filled).
+
+    ``inlet_speed[a, high]`` is the prescribed speed *into* the domain on a fixed side (0 for a
+    wall); ``inlet_parabolic[a, high]`` selects u(s) = 4Us(1−s) along the side, s at the face centre.
+    """
+    n = (nx, ny)
+    for a in range(2):
+        na = n[a]
+        ma = nx if a == 1 else ny
+        for f in range(na + 1):
+            for t in range(ma):
+                i = f if a == 0 else t
+                j = t if a == 0 else f
+                # padded index of the cell on the high side of the face
+                pi = g + i
+                pj = g + j
+                di = 1 if a == 0 else 0
+                dj = 1 - di
+                boundary = f == 0 or f == na
+                if boundary and codes[a, 0] != PERIODIC:
+                    high = 1 if f == na else 0
+                    kind = codes[a, high]
+                    if kind == OUTFLOW:
+                        if high == 1:
+                            out[a, i, j] = velocity[a, pi - di, pj - dj]
+                        else:
+                            out[a, i, j] = velocity[a, pi, pj]
+                    else:
+                        speed = inlet_speed[a, high]
+                        if inlet_parabolic[a, high]:
+                            s = (t + 0.5) / ma
+                            speed = 4.0 * speed * s * (1.0 - s)
+                        out[a, i, j] = speed if high == 0 else -speed
+                    continue
+                if boundary and f == 0:
+                    continue  # periodic: copied from the last face below
+                if cubic:
+                    um = velocity[a, pi - 2 * di, pj - 2 * dj]
+                    ul = velocity[a, pi - di, pj - dj]
+                    ur = velocity[a, pi, pj]
+                    up = velocity[a, pi + di, pj + dj]
+                    out[a, i, j] = (-um + 9.0 * ul + 9.0 * ur - up) / 16.0
+                elif boundary:  # periodic last face: cells n−1 and 0 (explicit wrap)
+                    ul = velocity[a, pi - di, pj - dj]
+                    ur = velocity[a, pi - na * di, pj - na * dj]
+                    out[a, i, j] = 0.5 * (ul + ur)
+                else:
+                    out[a, i, j] = 0.5 * (velocity[a, pi - di, pj - dj] + velocity[a, pi, pj])
+        if codes[a, 0] == PERIODIC:
+            for t in range(ma):
+                if a == 0:
+                    out[0, 0, t] = out[0, nx, t]
+                else:
+                    out[1, t, 0] = out[1, t, ny]
+    _zero_unused(out, nx, ny)
+
+
+@njit(cache=True)
+def add_face_gradient(out, field, g, beta, nx, ny, spacing, codes, scale):
+    """out_f += scale · β_f δfield/δx_a|_f on every face whose normal velocity is not fixed.
+
+    ``field`` is a cell-centre array whose interior cell (i, j) is at ``[g + i, g + j]`` (``g`` = 0
+    for an unpadded array). Periodic end faces use the wrapped difference (both ends the same);
+    outflow faces the half-spacing difference to the face value 0.
+    """
+    n = (nx, ny)
+    for a in range(2):
+        na = n[a]
+        ma = nx if a == 1 else ny
+        h = spacing[a]
+        periodic = codes[a, 0] == PERIODIC
+        di = 1 if a == 0 else 0
+        dj = 1 - di
+        for f in range(na + 1):
+            for t in range(ma):
+                i = f if a == 0 else t
+                j = t if a == 0 else f
+                pi = g + i
+                pj = g + j
+                if f == 0 or f == na:
+                    if periodic:
+                        # cells n−1 (left) and 0 (right)
+                        ri = pi - f * di
+                        rj = pj - f * dj
+                        li = g + (nx - 1 if a == 0 else i)
+                        lj = g + (j if a == 0 else ny - 1)
+                        out[a, i, j] += scale * beta[a, i, j] * (field[ri, rj] - field[li, lj]) / h
+                    else:
+                        high = 1 if f == na else 0
+                        if codes[a, high] == OUTFLOW:
+                            if high == 1:
+                                grad = (0.0 - field[pi - di, pj - dj]) / (0.5 * h)
+                            else:
+                                grad = (field[pi, pj] - 0.0) / (0.5 * h)
+                            out[a, i, j] += scale * beta[a, i, j] * grad
+                else:
+                    out[a, i, j] += scale * beta[a, i, j] * (field[pi, pj] - field[pi - di, pj - dj]) / h
+
+
+@njit(cache=True)
+def add_face_constant(out, beta, nx, ny, codes, per_axis, density_weight):
+    """out_f += c_a (β_f if ``density_weight`` is 0 else (1 − density_weight β_f)) on faces whose
+    normal velocity is not fixed; c = ``per_axis`` (e.g. the pressure gradient G_a or g_a)."""
+    n = (nx, ny)
+    for a in range(2):
+        c = per_axis[a]
+        if c == 0.0:
+            continue
+        na = n[a]
+        ma = nx if a == 1 else ny
+        periodic = codes[a, 0] == PERIODIC
+        for f in range(na + 1):
+            if (f == 0 or f == na) and not periodic:
+                high = 1 if f == na else 0
+                if codes[a, high] != OUTFLOW:
+                    continue
+            for t in range(ma):
+                i = f if a == 0 else t
+                j = t if a == 0 else f
+                if density_weight == 0.0:
+                    out[a, i, j] += c * beta[a, i, j]
+                else:
+                    out[a, i, j] += c * (1.0 - density_weight * beta[a, i, j])
+
+
+@njit(cache=True)
+def centre_mean(face, nx, ny, out):
+    """out[a, i, j] = ½(face[a, c] + face[a, c + e_a]) for the interior cells."""
+    for i in range(nx):
+        for j in range(ny):
+            out[0, i, j] = 0.5 * (face[0, i, j] + face[0, i + 1, j])
+            out[1, i, j] = 0.5 * (face[1, i, j] + face[1, i, j + 1])
+
+
+@njit(cache=True)
+def divergence(face, nx, ny, spacing, out):
+    """out[i, j] = Σ_a (û[a, c + e_a] − û[a, c])/h_a [1/s]."""
+    hx, hy = spacing[0], spacing[1]
+    for i in range(nx):
+        for j in range(ny):
+            out[i, j] = (face[0, i + 1, j] - face[0, i, j]) / hx + (face[1, i, j + 1] - face[1, i, j]) / hy
+
+
+@njit(cache=True)
+def fill_pressure_ghosts(p, g, nx, ny, codes):
+    """Ghost cells of a padded pressure: periodic copy, even reflection at walls/inlets
+    (∂p/∂n = 0), odd reflection at outflow sides (p = 0 on the face). x first, then y over the full
+    padded x range (corners consistent)."""
+    for j in range(g, g + ny):
+        for k in range(g):
+            if codes[0, 0] == PERIODIC:
+                p[g - 1 - k, j] = p[g + nx - 1 - k, j]
+                p[g + nx + k, j] = p[g + k, j]
+            else:
+                sgn = -1.0 if codes[0, 0] == OUTFLOW else 1.0
+                p[g - 1 - k, j] = sgn * p[g + k, j]
+                sgn = -1.0 if codes[0, 1] == OUTFLOW else 1.0
+                p[g + nx + k, j] = sgn * p[g + nx - 1 - k, j]
+    for i in range(nx + 2 * g):
+        for k in range(g):
+            if codes[1, 0] == PERIODIC:
+                p[i, g - 1 - k] = p[i, g + ny - 1 - k]
+                p[i, g + ny + k] = p[i, g + k]
+            else:
+                sgn = -1.0 if codes[1, 0] == OUTFLOW else 1.0
+                p[i, g - 1 - k] = sgn * p[i, g + k]
+                sgn = -1.0 if codes[1, 1] == OUTFLOW else 1.0
+                p[i, g + ny + k] = sgn * p[i, g + ny - 1 - k]
+
+
+@njit(cache=True)
+def max_abs(a):
+    m = 0.0
+    for v in a.ravel():
+        av = abs(v)
+        if av > m:
+            m = av
+    return m
+
+
+@njit(cache=True)
+def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
+           solver_tolerance, tightening, max_outer, max_inner, kind, singular, sweeps,
+           level_offset, neighbour, parent, colour, slot_kind, factor, boundary_factor,
+           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, res_all, work, rhs, phi, div):
+    """C-HSMAC (paper eqs. 9–11, SPEC §4.3), in place on ``face_velocity`` and ``pressure``.
+
+    for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
+    Bi-CGSTAB to the relative tolerance α^k ε_φ; p ← p + φ; û ← û − Δt β_f δφ/δx|_f.
+    Singular operator (no outflow): zero-mean right-hand side, zero-mean φ. Ghosts of p refilled.
+
+    Returns
+    -------
+    outer : int — solves performed
+    inner : int — Bi-CGSTAB iterations summed
+    max_divergence : float — max|div û| after the last update [1/s]
+    """
+    n = nx * ny
+    volume = spacing[0] * spacing[1]
+    update_coefficients(beta, nx, ny, spacing, slot_kind, kind, singular, level_offset, neighbour, parent,
+                        factor, boundary_factor, weight, boundary_weight, diagonal, inverse)
+    phi2 = phi.reshape((nx, ny))
+    outer = 0
+    inner = 0
+    tolerance = solver_tolerance
+    max_div = 0.0
+    while True:
+        divergence(face_velocity, nx, ny, spacing, div)
+        max_div = max_abs(div)
+        if max_div < divergence_tolerance or outer >= max_outer:
+            break
+        scale = -volume / time_step
+        mean = 0.0
+        for i in range(nx):
+            for j in range(ny):
+                v = scale * div[i, j]
+                rhs[i * ny + j] = v
+                mean += v
+        if singular:
+            mean /= n
+            for c in range(n):
+                rhs[c] -= mean
+        for c in range(n):
+            phi[c] = 0.0
+        iterations, _ = bicgstab(rhs, phi, tolerance, max_inner, kind, level_offset, neighbour, weight, diagonal,
+                                 parent, colour, inverse, x_all, rhs_all, res_all, sweeps, work)
+        if singular:
+            remove_mean(phi, n)
+        for i in range(nx):
+            for j in range(ny):
+                pressure[g + i, g + j] += phi2[i, j]
+        add_face_gradient(face_velocity, phi2, 0, beta, nx, ny, spacing, codes, -time_step)
+        outer += 1
+        inner += iterations
+        tolerance *= tightening
+    fill_pressure_ghosts(pressure, g, nx, ny, codes)
+    return outer, inner, max_div
