@@ -1,0 +1,418 @@
+"""Numba kernels of the particle–grid coupling of the one-fluid model (SPEC.md §5, paper eq. 15).
+
+Plain functions on arrays and scalars; the drivers live in :mod:`mics_core.particles`, which
+documents the equations and the [choice]s in full. Conventions shared by all kernels:
+
+Coverage (CSR-like, one block of entries per particle k, entries ``offsets[k] : offsets[k+1]``)
+    ``cell_index[e] = (i, j)``  interior cell of entry e (already wrapped on periodic axes);
+    ``fraction[e]``             α_kc = area(cell ∩ disc)/ΔV, 0 < α_kc ≤ 1;
+    ``offset[e] = (r_x, r_y)``  r = x_c − X_k [m], the cell centre taken in the periodic image
+                                that is next to the disc (so |r| ≤ R + Δ).
+Padded cell arrays have ``ghost`` layers (interior (i, j) at ``[i + ghost, j + ghost]``); face
+arrays are (2, nx + 1, ny + 1) as in :mod:`mics_core.grid`.
+
+Exact area of a disc ∩ rectangle
+    With the disc centred at the origin, radius R, h(t) = √(R² − t²), the covered length of the
+    column x = t between heights y0 < y1 is clamp(y1, −h, h) − clamp(y0, −h, h). Hence
+
+        area([x0, x1] × [y0, y1]) = Φ(x1, y1) − Φ(x0, y1) − Φ(x1, y0) + Φ(x0, y0),
+        Φ(x, y) = ∫_{−R}^{x} clamp(y, −h(t), h(t)) dt ,
+
+    and Φ is closed-form with H(t) = ∫₀ᵗ h = ½ (t h(t) + R² asin(t/R)) (asin evaluated as
+    atan2(t, h), well-conditioned at tangency) and w = √(R² − y²) (w = 0 for |y| ≥ R), for
+    y ≥ 0 (Φ is odd in y) and x clamped to [−R, R]:
+
+        x ≤ −w :      Φ = H(x) − H(−R)
+        −w < x ≤ w :  Φ = H(−w) − H(−R) + y (x + w)
+        x > w :       Φ = H(−w) − H(−R) + 2 y w + H(x) − H(w)
+
+    Φ is evaluated once per lattice node of the particle's bounding box (each node shared by four
+    cells) and needs one atan2 per node column and one per node row.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _antiderivative(t, radius):
+    """H(t) = ∫₀ᵗ √(R² − s²) ds = ½ (t h + R² asin(t/R)) for |t| ≤ R, h = √((R − t)(R + t)).
+
+    asin(t/R) is evaluated as atan2(t, h): asin is ill-conditioned at |t/R| → 1 (a rounding of t/R
+    by one ulp moves it by √ε), atan2 of the point (t, h) on the circle is not."""
+    h = math.sqrt(max((radius - t) * (radius + t), 0.0))
+    return 0.5 * (t * h + radius * radius * math.atan2(t, h))
+
+
+@njit(cache=True)
+def _antiderivative_at_half_width(w, y_abs, radius):
+    """H(w) for w = √(R² − y²), using √(R² − w²) = |y| exactly."""
+    return 0.5 * (w * y_abs + radius * radius * math.atan2(w, y_abs))
+
+
+@njit(cache=True)
+def _quadrant_integral(x, hx, y_abs, sign, w, hw, h_low):
+    """Φ(x, y) from precomputed pieces: hx = H(x), y_abs = |y|, sign = sign(y), w = √(R² − y²),
+    hw = H(w), h_low = H(−R). H is odd, so H(−w) = −hw."""
+    if x <= -w:
+        value = hx - h_low
+    elif x <= w:
+        value = -hw - h_low + y_abs * (x + w)
+    else:
+        value = -hw - h_low + 2.0 * y_abs * w + hx - hw
+    return sign * value
+
+
+@njit(cache=True)
+def disc_rectangle_area(centre_x, centre_y, radius, x0, x1, y0, y1):
+    """Exact area of the disc (centre, radius) ∩ [x0, x1] × [y0, y1] [m²] (x0 ≤ x1, y0 ≤ y1)."""
+    h_low = -0.25 * math.pi * radius * radius
+    xs = (min(max(x0 - centre_x, -radius), radius), min(max(x1 - centre_x, -radius), radius))
+    ys = (y0 - centre_y, y1 - centre_y)
+    total = 0.0
+    for b in range(2):
+        y = ys[b]
+        sign = 1.0 if y >= 0.0 else -1.0
+        y_abs = abs(y)
+        w = math.sqrt(max((radius - y_abs) * (radius + y_abs), 0.0))
+        hw = _antiderivative_at_half_width(w, y_abs, radius)
+        for a in range(2):
+            phi = _quadrant_integral(xs[a], _antiderivative(xs[a], radius), y_abs, sign, w, hw, h_low)
+            total += phi if a == b else -phi
+    return total
+
+
+@njit(cache=True)
+def build_coverage(position, radius, origin_x, origin_y, dx, dy, nx, ny, periodic_x, periodic_y,
+                   offsets, cell_index, fraction, offset, column_work, row_work, node_work):
+    """Fill the coverage arrays for all particles; return the number of entries, or −1 on overflow.
+
+    Parameters
+    ----------
+    position : (n, 2) disc centres [m]; radius : (n,) [m].
+    origin_x, origin_y, dx, dy : grid origin and spacing [m]; nx, ny : interior cells.
+    periodic_x, periodic_y : cells wrap along that axis; otherwise cells outside the domain are
+        dropped (the part of the disc outside the domain is not on the grid).
+    offsets : (n + 1,) int64 out; cell_index : (capacity, 2) int64 out; fraction : (capacity,) out;
+    offset : (capacity, 2) out.
+    column_work : (≥ max columns + 1, 2) scratch; row_work : (≥ max rows + 1, 4) scratch;
+    node_work : (≥ (max columns + 1)(max rows + 1),) scratch.
+    """
+    n = position.shape[0]
+    capacity = fraction.shape[0]
+    cell_volume = dx * dy
+    count = 0
+    offsets[0] = 0
+    for k in range(n):
+        cx = position[k, 0]
+        cy = position[k, 1]
+        r = radius[k]
+        r2 = r * r
+        h_low = -0.25 * math.pi * r2
+        i_low = int(math.floor((cx - r - origin_x) / dx))
+        i_high = int(math.floor((cx + r - origin_x) / dx))
+        j_low = int(math.floor((cy - r - origin_y) / dy))
+        j_high = int(math.floor((cy + r - origin_y) / dy))
+        columns = i_high - i_low + 1
+        rows = j_high - j_low + 1
+        if columns + 1 > column_work.shape[0] or rows + 1 > row_work.shape[0] \
+                or (columns + 1) * (rows + 1) > node_work.shape[0]:
+            return -1
+        # node columns: relative x (unclamped) and H(clamped x)
+        for a in range(columns + 1):
+            t = origin_x + (i_low + a) * dx - cx
+            column_work[a, 0] = t
+            tc = min(max(t, -r), r)
+            column_work[a, 1] = _antiderivative(tc, r)
+        # node rows: relative y, |y|, sign, w, H(w)
+        for b in range(rows + 1):
+            y = origin_y + (j_low + b) * dy - cy
+            row_work[b, 0] = y
+            y_abs = abs(y)
+            w = math.sqrt(max((r - y_abs) * (r + y_abs), 0.0))
+            row_work[b, 1] = w
+            row_work[b, 2] = _antiderivative_at_half_width(w, y_abs, r)
+        # Φ at every node
+        for b in range(rows + 1):
+            y = row_work[b, 0]
+            sign = 1.0 if y >= 0.0 else -1.0
+            y_abs = abs(y)
+            w = row_work[b, 1]
+            hw = row_work[b, 2]
+            for a in range(columns + 1):
+                tc = min(max(column_work[a, 0], -r), r)
+                node_work[b * (columns + 1) + a] = _quadrant_integral(tc, column_work[a, 1], y_abs, sign, w, hw, h_low)
+        # cells
+        for a in range(columns):
+            i = i_low + a
+            if periodic_x:
+                i = i % nx
+            elif i < 0 or i >= nx:
+                continue
+            xa = column_work[a, 0]
+            xb = column_work[a + 1, 0]
+            for b in range(rows):
+                j = j_low + b
+                if periodic_y:
+                    j = j % ny
+                elif j < 0 or j >= ny:
+                    continue
+                ya = row_work[b, 0]
+                yb = row_work[b + 1, 0]
+                # closest point of the cell to the centre: no overlap → skip
+                px = min(max(0.0, xa), xb)
+                py = min(max(0.0, ya), yb)
+                if px * px + py * py >= r2:
+                    continue
+                # farthest corner inside → the cell is fully covered (exactly 1)
+                fx = max(abs(xa), abs(xb))
+                fy = max(abs(ya), abs(yb))
+                if fx * fx + fy * fy <= r2:
+                    alpha = 1.0
+                else:
+                    area = (node_work[(b + 1) * (columns + 1) + a + 1] - node_work[(b + 1) * (columns + 1) + a]
+                            - node_work[b * (columns + 1) + a + 1] + node_work[b * (columns + 1) + a])
+                    alpha = area / cell_volume
+                    if alpha <= 0.0:
+                        continue
+                    if alpha > 1.0:
+                        alpha = 1.0
+                if count >= capacity:
+                    return -1
+                cell_index[count, 0] = i
+                cell_index[count, 1] = j
+                fraction[count] = alpha
+                # same expression as Grid.centres (x0 + (i + ½)Δx), in the unwrapped image
+                offset[count, 0] = (origin_x + (i_low + a + 0.5) * dx) - cx
+                offset[count, 1] = (origin_y + (j_low + b + 0.5) * dy) - cy
+                count += 1
+        offsets[k + 1] = count
+    return count
+
+
+@njit(cache=True)
+def accumulate_fraction(offsets, cell_index, fraction, fraction_sum):
+    """fraction_sum[i, j] = Σ_k α_kc over the covered cells (zeroed there first; other cells untouched)."""
+    total = offsets[offsets.shape[0] - 1]
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+
+
+@njit(cache=True)
+def total_fraction(offsets, cell_index, fraction, out):
+    """out (nx, ny) = α_c = min(1, Σ_k α_kc) everywhere (0 in uncovered cells)."""
+    out[:, :] = 0.0
+    total = offsets[offsets.shape[0] - 1]
+    for e in range(total):
+        out[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+    for e in range(total):
+        i = cell_index[e, 0]
+        j = cell_index[e, 1]
+        if out[i, j] > 1.0:
+            out[i, j] = 1.0
+
+
+@njit(cache=True)
+def mixture_density(offsets, cell_index, fraction, particle_density, fluid_density, ghost, nx, ny,
+                    density, fraction_sum, mass_sum):
+    """Interior of the padded ``density``: ρ_c = (1 − α_c) ρ_f + (α_c / s_c) Σ_k α_kc σ_k,
+    s_c = Σ_k α_kc, α_c = min(1, s_c). Ghosts untouched. fraction_sum, mass_sum: (nx, ny) scratch."""
+    for i in range(nx):
+        for j in range(ny):
+            density[i + ghost, j + ghost] = fluid_density
+    n = offsets.shape[0] - 1
+    total = offsets[n]
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+        mass_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+    for k in range(n):
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            fraction_sum[i, j] += fraction[e]
+            mass_sum[i, j] += fraction[e] * particle_density[k]
+    for e in range(total):
+        i = cell_index[e, 0]
+        j = cell_index[e, 1]
+        s = fraction_sum[i, j]
+        alpha = min(1.0, s)
+        density[i + ghost, j + ghost] = (1.0 - alpha) * fluid_density + (alpha / s) * mass_sum[i, j]
+
+
+@njit(cache=True)
+def fluid_force(offsets, cell_index, fraction, offset, particle_density, cell_volume, acceleration, force, torque):
+    """Eq. (15): f_k = Σ_c α_kc ΔV σ_k a_c, m_k = Σ_c r × f_kc (z). acceleration: (2, nx, ny) [m/s²];
+    force (n, 2) [N/m] and torque (n,) [N] are overwritten."""
+    n = offsets.shape[0] - 1
+    for k in range(n):
+        fx = 0.0
+        fy = 0.0
+        mz = 0.0
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            weight = fraction[e] * cell_volume * particle_density[k]
+            ax = weight * acceleration[0, i, j]
+            ay = weight * acceleration[1, i, j]
+            fx += ax
+            fy += ay
+            mz += offset[e, 0] * ay - offset[e, 1] * ax
+        force[k, 0] = fx
+        force[k, 1] = fy
+        torque[k] = mz
+
+
+@njit(cache=True)
+def impose_rigid_centres(offsets, cell_index, fraction, offset, particle_velocity, angular_velocity, ghost,
+                         velocity, fraction_sum, rigid_sum):
+    """Step 8 at cell centres, in place on the padded ``velocity`` (2, nx+2G, ny+2G):
+    u_c ← (1 − α_c) u_c + (α_c / s_c) Σ_k α_kc [v_k + ω_k ẑ × r_kc].
+    fraction_sum (nx, ny), rigid_sum (2, nx, ny): scratch, left zero on the covered cells."""
+    n = offsets.shape[0] - 1
+    total = offsets[n]
+    for e in range(total):
+        i = cell_index[e, 0]
+        j = cell_index[e, 1]
+        fraction_sum[i, j] = 0.0
+        rigid_sum[0, i, j] = 0.0
+        rigid_sum[1, i, j] = 0.0
+    for k in range(n):
+        vx = particle_velocity[k, 0]
+        vy = particle_velocity[k, 1]
+        om = angular_velocity[k]
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            a = fraction[e]
+            fraction_sum[i, j] += a
+            rigid_sum[0, i, j] += a * (vx - om * offset[e, 1])
+            rigid_sum[1, i, j] += a * (vy + om * offset[e, 0])
+    for e in range(total):
+        i = cell_index[e, 0]
+        j = cell_index[e, 1]
+        s = fraction_sum[i, j]
+        if s > 0.0:
+            alpha = min(1.0, s)
+            scale = alpha / s
+            for comp in range(2):
+                velocity[comp, i + ghost, j + ghost] = ((1.0 - alpha) * velocity[comp, i + ghost, j + ghost]
+                                                        + scale * rigid_sum[comp, i, j])
+                rigid_sum[comp, i, j] = 0.0
+            fraction_sum[i, j] = 0.0  # marks the cell done (duplicates skip)
+
+
+@njit(cache=True)
+def impose_rigid_faces(offsets, cell_index, fraction, offset, particle_velocity, angular_velocity, nx, ny,
+                       periodic_x, periodic_y, face_velocity, fraction_sum, increment):
+    """Step 8 on the face-normal velocities, in place on ``face_velocity`` (2, nx+1, ny+1):
+
+        û_f ← û_f + Σ_{c ∋ f} ½ (α_c / s_c) Σ_k α_kc [U_k(x_f)·n_f − û_f]
+
+    over the (one or two) covered cells c adjacent to face f, U_k(x_f) = v_k + ω_k ẑ × (x_f − X_k)
+    evaluated at the face centre. Boundary faces of non-periodic axes are left alone; on a periodic
+    axis the first and last face are kept equal. fraction_sum (nx, ny), increment (2, nx+1, ny+1):
+    scratch (increment is left zero)."""
+    n = offsets.shape[0] - 1
+    total = offsets[n]
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+    for k in range(n):
+        vx = particle_velocity[k, 0]
+        vy = particle_velocity[k, 1]
+        om = angular_velocity[k]
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            s = fraction_sum[i, j]
+            weight = 0.5 * (min(1.0, s) / s) * fraction[e]
+            # rigid normal velocity at a face centre x_f = x_c ± ½Δ e_axis: the shift is along the
+            # normal, so the normal component of ω ẑ × (x_f − X) equals the centre's
+            normal_x = vx - om * offset[e, 1]
+            normal_y = vy + om * offset[e, 0]
+            # x-faces (low i, high i + 1)
+            if i > 0 or periodic_x:
+                increment[0, i, j] += weight * (normal_x - face_velocity[0, i, j])
+            high = i + 1
+            if high == nx:
+                high = 0 if periodic_x else -1
+            if high >= 0:
+                increment[0, high, j] += weight * (normal_x - face_velocity[0, high, j])
+            # y-faces (low j, high j + 1)
+            if j > 0 or periodic_y:
+                increment[1, i, j] += weight * (normal_y - face_velocity[1, i, j])
+            high = j + 1
+            if high == ny:
+                high = 0 if periodic_y else -1
+            if high >= 0:
+                increment[1, i, high] += weight * (normal_y - face_velocity[1, i, high])
+    for e in range(total):
+        i = cell_index[e, 0]
+        j = cell_index[e, 1]
+        high = i + 1 if i + 1 < nx else 0
+        face_velocity[0, i, j] += increment[0, i, j]
+        increment[0, i, j] = 0.0
+        face_velocity[0, high, j] += increment[0, high, j]
+        increment[0, high, j] = 0.0
+        high = j + 1 if j + 1 < ny else 0
+        face_velocity[1, i, j] += increment[1, i, j]
+        increment[1, i, j] = 0.0
+        face_velocity[1, i, high] += increment[1, i, high]
+        increment[1, i, high] = 0.0
+    if periodic_x:
+        for j in range(ny):
+            face_velocity[0, nx, j] = face_velocity[0, 0, j]
+    if periodic_y:
+        for i in range(nx):
+            face_velocity[1, i, ny] = face_velocity[1, i, 0]
+
+
+@njit(cache=True)
+def momentum_exchange(offsets, cell_index, fraction, offset, particle_velocity, angular_velocity, ghost,
+                      velocity, density, use_mixture_density, particle_density, cell_volume, fraction_sum,
+                      momentum, angular_momentum):
+    """Per particle, the momentum [kg·m/s per m] and angular momentum [kg·m²/s per m] that rigid
+    imposition removes from the grid in the particle's cells:
+
+        P_k = Σ_c w_kc ΔV (u_c − U_k(x_c)),   L_k = Σ_c r × w_kc ΔV (u_c − U_k(x_c)),
+
+    w_kc = (α_c/s_c) α_kc ρ_c (mixture density, ``use_mixture_density``; what step 8 removes) or
+    w_kc = α_kc σ_k (the weight eq. 15 uses). velocity, density: padded, before imposition."""
+    n = offsets.shape[0] - 1
+    total = offsets[n]
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+    for e in range(total):
+        fraction_sum[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+    for k in range(n):
+        vx = particle_velocity[k, 0]
+        vy = particle_velocity[k, 1]
+        om = angular_velocity[k]
+        px = 0.0
+        py = 0.0
+        lz = 0.0
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            rx = offset[e, 0]
+            ry = offset[e, 1]
+            if use_mixture_density:
+                s = fraction_sum[i, j]
+                weight = (min(1.0, s) / s) * fraction[e] * density[i + ghost, j + ghost] * cell_volume
+            else:
+                weight = fraction[e] * particle_density[k] * cell_volume
+            dux = weight * (velocity[0, i + ghost, j + ghost] - (vx - om * ry))
+            duy = weight * (velocity[1, i + ghost, j + ghost] - (vy + om * rx))
+            px += dux
+            py += duy
+            lz += rx * duy - ry * dux
+        momentum[k, 0] = px
+        momentum[k, 1] = py
+        angular_momentum[k] = lz
