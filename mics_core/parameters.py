@@ -114,8 +114,8 @@ class SolverSettings:
 class ContactEnd(Enum):
     """Which rule ends a DEM contact (SPEC §6); the measured restitution depends on it."""
 
-    OVERLAP = "overlap"  # contact ends when the overlap returns to zero (default)
-    FORCE = "force"  # contact ends when the normal force k δ + η δ̇ returns to zero
+    OVERLAP = "overlap"  # contact ends when the overlap returns to zero; the dashpot may pull briefly
+    FORCE = "force"  # contact ends when k δ + η δ̇ returns to zero: never any attraction (default)
 
 
 @dataclass(frozen=True)
@@ -135,8 +135,16 @@ class ContactParameters:
     tangential_damping : bool
         Apply a tangential dashpot η_t = η_n √(k_t/k_n) (default True).
     substeps : int or None
-        Fixed number of contact sub-steps per fluid step; None picks Δt_s ≤ t_c/20.
+        Fixed number of contact sub-steps per fluid step; None picks Δt_s ≤ t_c/``substeps_per_contact``.
     contact_end : ContactEnd
+        Default FORCE: no attraction ever (SPEC §6 "clip at 0"). The nominal e then sets η_n by the
+        formula above, and the measured binary restitution is the force-rule value of
+        reference/README.md (0.451 for ζ = 0.3, i.e. nominal e = 0.372); OVERLAP reproduces e exactly
+        at the price of a short tensile dashpot phase (up to 0.08 F_G on an opening pocket contact).
+    substeps_per_contact : float
+        Minimum number of sub-steps per contact duration t_c of the lightest pair when ``substeps``
+        is None (default 50; SPEC §6 asks for at least 20 — 50 keeps the measured restitution within
+        0.3 % of e for e ≥ 0.3, see mics_core.contacts).
     """
 
     normal_stiffness: float = 1.0e6
@@ -145,4 +153,5 @@ class ContactParameters:
     friction: float = 0.5
     tangential_damping: bool = True
     substeps: int | None = None
-    contact_end: ContactEnd = ContactEnd.OVERLAP
+    contact_end: ContactEnd = ContactEnd.FORCE
+    substeps_per_contact: float = 50.0
