@@ -1,0 +1,57 @@
+"""Fluid diagnostics: Courant number, finiteness, divergence and error norms (SPEC.md §3, §4.2).
+
+Pure functions on arrays (SI units); the run loop uses :func:`courant_and_finite` as its guard.
+
+Courant number [choice]: max over interior cells and axes of |u_a| Δt/Δx_a — the quantity the
+directionally split QSI sweeps need ≤ 1 (SPEC §3, §4.1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .grid import GHOST, Grid
+from .kernels.fluid_kernels import courant_and_finite as _courant_and_finite
+
+
+def courant_and_finite(velocity: np.ndarray, pressure: np.ndarray, grid: Grid, time_step: float) -> tuple[float, bool]:
+    """(max Courant number, True if every interior velocity and pressure value is finite).
+
+    Parameters
+    ----------
+    velocity : ndarray (2, nx+2G, ny+2G) [m/s]
+    pressure : ndarray (nx+2G, ny+2G) [Pa]
+    grid : Grid
+    time_step : float, Δt [s]
+    """
+    return _courant_and_finite(velocity, pressure, GHOST, grid.nx, grid.ny, time_step / grid.dx, time_step / grid.dy)
+
+
+def max_courant(velocity: np.ndarray, grid: Grid, time_step: float) -> float:
+    """max_a max_cells |u_a| Δt/Δx_a (interior; NaN values are ignored — use :func:`courant_and_finite`)."""
+    u = grid.interior(velocity)
+    return float(max(np.nanmax(np.abs(u[0])) * time_step / grid.dx, np.nanmax(np.abs(u[1])) * time_step / grid.dy))
+
+
+def max_divergence(face_velocity: np.ndarray, grid: Grid) -> float:
+    """max |D_ij| of the face velocities [1/s] (SPEC §4.2 divergence)."""
+    fx, fy = face_velocity[0], face_velocity[1]
+    div = (fx[1:, : grid.ny] - fx[:-1, : grid.ny]) / grid.dx + (fy[: grid.nx, 1:] - fy[: grid.nx, :-1]) / grid.dy
+    return float(np.abs(div).max())
+
+
+def error_norms(numeric: np.ndarray, exact: np.ndarray, remove_mean: bool = False) -> tuple[float, float]:
+    """(L2 = RMS over cells, L∞) of ``numeric − exact`` over all entries.
+
+    ``remove_mean`` subtracts the mean difference first (pressure is defined up to a constant).
+    """
+    err = np.asarray(numeric, dtype=float) - np.asarray(exact, dtype=float)
+    if remove_mean:
+        err = err - err.mean()
+    return float(np.sqrt(np.mean(err**2))), float(np.abs(err).max())
+
+
+def kinetic_energy(velocity: np.ndarray, density: np.ndarray, grid: Grid) -> float:
+    """∫ ½ ρ |u|² dA over the interior [J/m] (per metre of span)."""
+    u = grid.interior(velocity)
+    return float(0.5 * np.sum(grid.interior(density) * (u[0] ** 2 + u[1] ** 2)) * grid.cell_volume)

@@ -1,0 +1,173 @@
+"""Ghost filling of padded cell-centre arrays for every :class:`~mics_core.boundary.BoundaryKind`.
+
+SPEC.md §4.1 and §7. The three ghost layers feed the 6-point QSI stencil, the viscous stencil and
+the face interpolation. With b the prescribed face value and "mirror" the interior cell at the same
+distance from the boundary face:
+
+===========  ==========================  ==========================  ==========================
+side kind    normal velocity component   tangential component        scalars (ρ, μ)
+===========  ==========================  ==========================  ==========================
+PERIODIC     copy from one period away   copy                        copy
+NO_SLIP      odd about 0: −mirror        odd about u_w: 2u_w − mirror even: mirror
+FREE_SLIP    odd about 0: −mirror        even: mirror                even
+INLET        odd about the profile:      odd about 0: −mirror        even
+             2 U(s) − mirror
+OUTFLOW      even (zero gradient)        even                        even
+===========  ==========================  ==========================  ==========================
+
+U(s) is the inflow speed *into* the domain: +U on a low side, −U on a high side; uniform, or
+4 U s (1 − s) for the parabolic profile, s ∈ [0, 1] along the side (evaluated at the cell-centre
+coordinates of the padded tangential extent). The pressure's ghosts are filled by
+:mod:`mics_core.pressure`.
+
+**Corners.** Axis x is filled first over the full padded y extent, then axis y over the full
+padded x extent, so every corner value is the y-rule applied to x-filled values — unique and the
+same whichever field is filled.
+
+Dispatch is done once, at Python level: :func:`velocity_plan` / :func:`scalar_plan` turn a
+:class:`~mics_core.boundary.BoundaryConditions` into a :class:`GhostPlan`, a short tuple of
+(kernel, arguments) calls; :meth:`GhostPlan.fill` just runs them. Build a new plan when the
+boundary conditions change (e.g. a new inlet speed) — :class:`GhostPlans` caches by value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .boundary import BoundaryConditions, BoundaryKind, InletProfile, Side
+from .grid import GHOST, Grid
+from .kernels.ghost_kernels import fill_periodic, fill_reflect
+
+EVEN = 1.0
+ODD = -1.0
+
+
+@dataclass(frozen=True)
+class GhostPlan:
+    """A fixed sequence of ghost-kernel calls for one kind of field (vector or scalar).
+
+    Attributes
+    ----------
+    calls : tuple of (kernel, args)
+        ``kernel(field3d, *args)`` in order: axis x sides first, then axis y.
+    components : int
+        2 for a velocity field (2, X, Y), 1 for a scalar (X, Y).
+    """
+
+    calls: tuple
+    components: int
+
+    def fill(self, field: np.ndarray) -> np.ndarray:
+        """Fill the ghost layers of ``field`` in place and return it.
+
+        ``field`` is a padded scalar ``(nx+2G, ny+2G)`` for a scalar plan, or a padded vector
+        ``(2, nx+2G, ny+2G)`` for a velocity plan.
+        """
+        f3 = field if field.ndim == 3 else field.reshape((1,) + field.shape)
+        for kernel, args in self.calls:
+            kernel(f3, *args)
+        return field
+
+
+def inlet_profile(side: Side, grid: Grid, axis: int) -> np.ndarray:
+    """Inflow speed magnitude [m/s] along an inlet side normal to ``axis``.
+
+    Evaluated at the cell-centre coordinates of the full padded extent of the tangential axis
+    (shape (n_t + 2G,)); the parabolic profile is 4 U s (1 − s), s = (t − t0)/L_t.
+    """
+    t_axis = 1 - axis
+    n_t = grid.cells_along(t_axis)
+    h = grid.spacing[t_axis]
+    s = (np.arange(n_t + 2 * GHOST) - GHOST + 0.5) * h / grid.length(t_axis)
+    if side.inlet_profile is InletProfile.PARABOLIC:
+        return 4.0 * side.inlet_velocity * s * (1.0 - s)
+    if side.inlet_profile is InletProfile.UNIFORM:
+        return np.full_like(s, side.inlet_velocity)
+    raise ValueError(f"unknown inlet profile {side.inlet_profile!r}; valid: {[p.value for p in InletProfile]}")
+
+
+def _velocity_side(side: Side, grid: Grid, axis: int, high: bool):
+    """(sign, value) arrays of one non-periodic side for the two velocity components."""
+    extent = grid.padded_shape[1 - axis]
+    normal, tangential = axis, 1 - axis
+    sign = np.empty(2)
+    value = np.zeros((2, extent))
+    kind = side.kind
+    if kind is BoundaryKind.NO_SLIP:
+        sign[normal], sign[tangential] = ODD, ODD
+        value[tangential] = side.wall_velocity
+    elif kind is BoundaryKind.FREE_SLIP:
+        sign[normal], sign[tangential] = ODD, EVEN
+    elif kind is BoundaryKind.INLET:
+        sign[normal], sign[tangential] = ODD, ODD
+        value[normal] = (-1.0 if high else 1.0) * inlet_profile(side, grid, axis)
+    elif kind is BoundaryKind.OUTFLOW:
+        sign[:] = EVEN
+    else:
+        raise ValueError(f"no velocity ghost rule for {kind!r}; valid: {[k.value for k in BoundaryKind]}")
+    return sign, value
+
+
+def _plan(grid: Grid, boundaries: BoundaryConditions, vector: bool) -> GhostPlan:
+    calls = []
+    ncomp = 2 if vector else 1
+    for axis in (0, 1):
+        n = grid.cells_along(axis)
+        if boundaries.periodic(axis):
+            calls.append((fill_periodic, (axis, n, GHOST)))
+            continue
+        extent = grid.padded_shape[1 - axis]
+        for high in (False, True):
+            side = boundaries.side(axis, high)
+            if vector:
+                sign, value = _velocity_side(side, grid, axis, high)
+            else:
+                sign, value = np.full(1, EVEN), np.zeros((1, extent))
+            calls.append((fill_reflect, (axis, high, n, GHOST, sign, value)))
+    return GhostPlan(tuple(calls), ncomp)
+
+
+def velocity_plan(grid: Grid, boundaries: BoundaryConditions) -> GhostPlan:
+    """Ghost plan for a padded velocity field (2, nx+2G, ny+2G) (table in the module docstring)."""
+    return _plan(grid, boundaries, vector=True)
+
+
+def scalar_plan(grid: Grid, boundaries: BoundaryConditions) -> GhostPlan:
+    """Ghost plan for a padded scalar such as ρ or μ: periodic copy or even reflection."""
+    return _plan(grid, boundaries, vector=False)
+
+
+class GhostPlans:
+    """The velocity and scalar plans of one grid, rebuilt only when the boundary conditions change.
+
+    Parameters
+    ----------
+    grid : Grid
+    boundaries : BoundaryConditions
+    """
+
+    def __init__(self, grid: Grid, boundaries: BoundaryConditions) -> None:
+        self.grid = grid
+        self._boundaries = None
+        self.update(boundaries)
+
+    def update(self, boundaries: BoundaryConditions) -> None:
+        """Switch to ``boundaries`` (cheap if they equal the current ones)."""
+        if boundaries is self._boundaries:
+            return
+        if self._boundaries is None or boundaries != self._boundaries:
+            self.velocity = velocity_plan(self.grid, boundaries)
+            self.scalar = scalar_plan(self.grid, boundaries)
+        self._boundaries = boundaries
+
+
+def fill_velocity_ghosts(velocity: np.ndarray, grid: Grid, boundaries: BoundaryConditions) -> np.ndarray:
+    """Fill the ghosts of a padded velocity field in place (builds a plan; use a plan in loops)."""
+    return velocity_plan(grid, boundaries).fill(velocity)
+
+
+def fill_scalar_ghosts(field: np.ndarray, grid: Grid, boundaries: BoundaryConditions) -> np.ndarray:
+    """Fill the ghosts of a padded scalar in place (builds a plan; use a plan in loops)."""
+    return scalar_plan(grid, boundaries).fill(field)

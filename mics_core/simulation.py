@@ -1,0 +1,181 @@
+"""The fluid run loop: time control, observers and guards around :func:`mics_core.step.step`.
+
+SPEC.md §3 ("every step must check max|u|Δt/Δx ≤ 1 and finite values; a violation stops the run with
+a clear error naming the step, the time and the limit"). The loop owns everything that is not
+physics: how many steps, when to stop, what to record (observers), and the guards:
+
+* Courant number of u^{n+1} above ``SolverSettings.courant_limit``  → :class:`CourantLimitExceeded`
+* a non-finite velocity or pressure                                 → :class:`NonFiniteState`
+* a C-HSMAC projection that did not reach D₀                         → :class:`PressureNotConverged`
+
+all subclasses of :class:`SimulationDiverged` (a ``RuntimeError``), raised by :func:`check_step`
+(reusable by other run loops, e.g. the coupled particle runs). The state is left as the failing step
+produced it, for inspection.
+
+Time-varying boundary data: assign ``simulation.boundaries`` (a new
+:class:`~mics_core.boundary.BoundaryConditions`, e.g. ``bcs.with_pressure_drop(dp)``) between steps,
+directly or from an observer; the next step uses it.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable
+
+from .boundary import BoundaryConditions
+from .diagnostics_fluid import courant_and_finite
+from .grid import Grid
+from .parameters import FluidProperties, SolverSettings
+from .state import FlowState
+from .step import FluidWorkspace, StepReport, step
+
+Observer = Callable[["Simulation", StepReport], None]
+"""Called after every step with the simulation (state at ``sim.state``) and the step's report."""
+
+
+class SimulationDiverged(RuntimeError):
+    """The run was stopped by a guard. ``report`` holds the failing step's report (None before step 1)."""
+
+    def __init__(self, message: str, report: StepReport | None = None) -> None:
+        super().__init__(message)
+        self.report = report
+
+
+class CourantLimitExceeded(SimulationDiverged):
+    """max |u_a| Δt/Δx_a exceeded the limit."""
+
+
+class NonFiniteState(SimulationDiverged):
+    """A NaN or infinity appeared in the velocity or the pressure."""
+
+
+class PressureNotConverged(SimulationDiverged):
+    """C-HSMAC did not reach the divergence tolerance D₀."""
+
+
+def check_step(report: StepReport, settings: SolverSettings, context: str = "") -> None:
+    """Apply the run guards to one step's report; raise the matching :class:`SimulationDiverged`.
+
+    Parameters
+    ----------
+    report : StepReport
+    settings : SolverSettings
+        Supplies the Courant limit, Δt and D₀ named in the messages.
+    context : str
+        Optional prefix for the message (e.g. a run phase such as ``"settling"``).
+    """
+    where = f"{context + ': ' if context else ''}step {report.step}, t = {report.time:.6g} s"
+    if not report.finite:
+        raise NonFiniteState(f"{where}: non-finite velocity or pressure", report)
+    if not report.pressure_converged:
+        raise PressureNotConverged(
+            f"{where}: C-HSMAC stopped at max|div u| = {report.max_divergence:.4g} 1/s after "
+            f"{report.outer_iterations} iterations; tolerance D0 = {settings.pressure.divergence_tolerance:.4g} 1/s",
+            report)
+    if report.max_courant > settings.courant_limit:
+        raise CourantLimitExceeded(
+            f"{where}: Courant number {report.max_courant:.4g} exceeds the limit "
+            f"{settings.courant_limit:.4g} (Δt = {settings.time_step:.4g} s)", report)
+
+
+class Simulation:
+    """A fluid-only simulation: state, boundaries and settings, stepped by :meth:`run`.
+
+    Parameters
+    ----------
+    grid : Grid
+    boundaries : BoundaryConditions
+    state : FlowState
+        Initial state (modified in place as the run advances).
+    fluid : FluidProperties
+    settings : SolverSettings
+    observers : iterable of callables, optional
+        ``observer(simulation, report)`` after every step.
+    """
+
+    def __init__(self, grid: Grid, boundaries: BoundaryConditions, state: FlowState, fluid: FluidProperties,
+                 settings: SolverSettings, observers: Iterable[Observer] = ()) -> None:
+        self.grid = grid
+        self.boundaries = boundaries
+        self.state = state
+        self.fluid = fluid
+        self.settings = settings
+        self.observers: list[Observer] = list(observers)
+        self.workspace = FluidWorkspace(grid, boundaries)
+        self.last_report: StepReport | None = None
+        self._check_initial()
+
+    def _check_initial(self) -> None:
+        cmax, finite = courant_and_finite(self.state.velocity, self.state.pressure, self.grid, self.settings.time_step)
+        where = f"initial state (step {self.state.step}, t = {self.state.time:.6g} s)"
+        if not finite:
+            raise NonFiniteState(f"{where}: non-finite velocity or pressure")
+        if cmax > self.settings.courant_limit:
+            raise CourantLimitExceeded(
+                f"{where}: Courant number {cmax:.4g} exceeds the limit {self.settings.courant_limit:.4g} "
+                f"(Δt = {self.settings.time_step:.4g} s)")
+
+    def add_observer(self, observer: Observer) -> None:
+        """Append an observer."""
+        self.observers.append(observer)
+
+    def advance(self) -> StepReport:
+        """One step with the guards; raises a :class:`SimulationDiverged` subclass on a violation."""
+        report = step(self.state, self.grid, self.boundaries, self.fluid, self.settings, self.workspace)
+        self.last_report = report
+        check_step(report, self.settings)
+        for observer in self.observers:
+            observer(self, report)
+        return report
+
+    def run(self, steps: int | None = None, until: float | None = None,
+            stop: Callable[["Simulation", StepReport], bool] | None = None) -> StepReport | None:
+        """Advance ``steps`` steps, or until ``time ≥ until`` [s], or until ``stop(sim, report)`` is True.
+
+        At least one of ``steps`` and ``until`` is required. Returns the last report.
+        """
+        if steps is None and until is None:
+            raise ValueError("run needs steps= or until=")
+        dt = self.settings.time_step
+        report = self.last_report
+        n = 0
+        while True:
+            if steps is not None and n >= steps:
+                break
+            if until is not None and self.state.time >= until - 1e-9 * dt:
+                break
+            report = self.advance()
+            n += 1
+            if stop is not None and stop(self, report):
+                break
+        return report
+
+
+class FluidCase:
+    """What a fluid case builder returns: everything needed to run, plus exact solutions if known.
+
+    Attributes
+    ----------
+    grid, boundaries, state, fluid, settings
+        As for :class:`Simulation`.
+    exact : callable or None
+        ``exact(t) -> (velocity (2, nx, ny), pressure (nx, ny) or None)`` at the interior centres, SI.
+    description : str
+    info : dict
+        Named case quantities in SI units (e.g. ``pressure_gradient`` [Pa/m] of a channel).
+    """
+
+    def __init__(self, grid: Grid, boundaries: BoundaryConditions, state: FlowState, fluid: FluidProperties,
+                 settings: SolverSettings, exact=None, description: str = "", info: dict | None = None) -> None:
+        self.grid = grid
+        self.boundaries = boundaries
+        self.state = state
+        self.fluid = fluid
+        self.settings = settings
+        self.exact = exact
+        self.description = description
+        self.info = dict(info or {})
+
+    def simulation(self, observers: Iterable[Observer] = ()) -> Simulation:
+        """A :class:`Simulation` over this case's state (which it then advances in place)."""
+        return Simulation(self.grid, self.boundaries, self.state, self.fluid, self.settings, observers)
+
