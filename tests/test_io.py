@@ -70,7 +70,7 @@ def test_round_trip(tmp_path, grid):
         assert run.statistics[name] == pytest.approx(value, nan_ok=True)
     assert run.config == io.case_to_dict(case)
     assert run.config["gravity_placement"] == "particle_equation"
-    assert run.config["contact"]["contact_end"] == "overlap"
+    assert run.config["contact"]["contact_end"] == case.contact.contact_end.value  # enums stored by value
     for key in ("mics_version", "git_revision", "numpy_version", "numba_version", "h5py_version", "python_version", "host", "utc_time"):
         assert run.provenance[key]
 

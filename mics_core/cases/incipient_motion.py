@@ -130,6 +130,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "velocity_y": "m/s",
     "angle": "rad",
     "angular_velocity": "rad/s",
+    "momentum_x": "kg/s",  # domain x-momentum per metre of span, Σ ρ u ΔV (for the bed-stress budget)
     "bed_shear_stress": "Pa",
     "shields": "1",
     "pressure_outer_iterations": "1",
@@ -265,3 +266,246 @@ def build(case: IncipientMotionCase) -> IncipientMotionSetup:
         time_scale=math.sqrt(d / case.gravity),
         velocity_scale=math.sqrt(case.gravity * d),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The run: settling, then forcing with diagnostics every step
+# ---------------------------------------------------------------------------------------------
+
+from pathlib import Path  # noqa: E402
+from typing import Callable  # noqa: E402
+
+from .. import diagnostics as _diag  # noqa: E402
+from ..contacts import ContactState  # noqa: E402
+from ..coupling import CoupledStepReport, CoupledWorkspace, coupled_step, place_particles  # noqa: E402
+from ..parameters import SolverSettings  # noqa: E402
+from ..simulation import SimulationDiverged, check_step  # noqa: E402
+from ..state import FlowState  # noqa: E402
+
+
+class SettlingFailed(SimulationDiverged):
+    """The mobile disc did not come to rest within ``settling.max_time``."""
+
+
+@dataclass(frozen=True)
+class SettlingReport:
+    """Phase 1 outcome: steps and time taken [s], final speed [m/s] and final centre [m]."""
+
+    steps: int
+    time: float
+    final_speed: float
+    final_position: tuple[float, float]
+
+
+@dataclass
+class IncipientMotionResult:
+    """What :func:`run` returns.
+
+    case : the definition run. setup : the derived geometry and scales.
+    settling : phase 1 outcome.
+    time_series : one row per forcing step (row 0 = the settled state at t = 0), keys and units in
+        :data:`TIME_SERIES_UNITS`.
+    events : {t_D, t_D_star, t_C1, t_C2} [s] after the forcing starts (NaN if not reached).
+    statistics : γ statistics and the onset state (:class:`mics_core.diagnostics.OnsetStatistics`).
+    output_path : the HDF5 file written (None if no output was asked for).
+    state, particles : the final flow state and particles, for inspection.
+    """
+
+    case: IncipientMotionCase
+    setup: IncipientMotionSetup
+    settling: SettlingReport
+    time_series: dict
+    events: dict
+    statistics: dict
+    output_path: Path | None
+    state: FlowState
+    particles: ParticleSet
+
+    @property
+    def events_normalised(self) -> dict:
+        """Event times in √(d/g)."""
+        return {name: value / self.setup.time_scale for name, value in self.events.items()}
+
+
+Progress = Callable[[str, int, int], None]
+"""``progress(phase, step, total)`` with phase "settling" or "forcing"."""
+
+
+def solver_settings(case: IncipientMotionCase, setup: IncipientMotionSetup) -> SolverSettings:
+    """The fluid-step settings of the case."""
+    return SolverSettings(time_step=setup.time_step, pressure=case.pressure, gravity_placement=case.gravity_placement)
+
+
+def _snapshot_fields(state: FlowState, setup: IncipientMotionSetup, coverage) -> dict:
+    from ..particles import volume_fraction
+
+    grid = setup.grid
+    velocity = grid.interior(state.velocity)
+    return {
+        "velocity_x": velocity[0].copy(),
+        "velocity_y": velocity[1].copy(),
+        "pressure": grid.interior(state.pressure).copy(),
+        "vorticity": _diag.vorticity(state.velocity, grid),
+        "volume_fraction": volume_fraction(coverage),
+    }
+
+
+def run(case: IncipientMotionCase, output_path: str | Path | None = None, progress: Progress | None = None) -> IncipientMotionResult:
+    """Run the incipient-motion case: settle in still water, then force with ΔP = r ρ_s g d.
+
+    Phase 1 (settling, SPEC §8): steps with no pressure drop until the mobile disc's speed has stayed
+    below ``settling.speed_tolerance``·√(g d) for ``settling.hold_time``·√(d/g); fails with
+    :class:`SettlingFailed` after ``settling.max_time``. Phase 2 (forcing): t = 0 when ΔP is switched
+    on; one time-series row per step (row 0 is the settled state); the run stops after
+    ``forcing_steps`` steps, or ``onset.release_margin_steps`` steps after the release C2.
+
+    Per-row definitions [choice]: the pivot is the downstream pocket disc; α in D is the pivot angle
+    of the *settled* state (D is a static criterion); ``pivot_angle`` is its current value and
+    ``rotation_about_pivot`` = α(0) − α(t), positive when the disc rolls downstream. U_ref per
+    ``case.reference_velocity``. The bed shear stress is the domain momentum budget
+    τ_b = (ΔP H − dP_x/dt)/L (:func:`mics_core.diagnostics.bed_shear_stress_momentum_budget`).
+
+    Every step is guarded (Courant number, finite values, pressure convergence): a violation raises a
+    :class:`~mics_core.simulation.SimulationDiverged` naming the phase, step, time, value and limit.
+    With ``output_path`` the run is written atomically to that HDF5 file (+ CSV, + XDMF when
+    ``snapshot_interval`` > 0).
+    """
+    setup = build(case)
+    grid, fluid = setup.grid, setup.fluid
+    settings = solver_settings(case, setup)
+    dt = settings.time_step
+    m, up, down = setup.mobile_index, setup.upstream_index, setup.downstream_index
+    d = case.particle_diameter
+    state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
+    particles = setup.particles.copy()
+    workspace = CoupledWorkspace(grid, setup.settling_boundaries, particles)
+    place_particles(state, particles, fluid, workspace)
+    contact_state = ContactState.empty()
+
+    def advance(boundaries, phase: str) -> CoupledStepReport:
+        report = coupled_step(state, particles, contact_state, grid, boundaries, fluid, settings, case.contact, workspace)
+        check_step(report.fluid, settings, phase)
+        return report
+
+    # -- phase 1: settling -------------------------------------------------------------------
+    tolerance = case.settling.speed_tolerance * setup.velocity_scale
+    hold_steps = max(1, math.ceil(case.settling.hold_time * setup.time_scale / dt))
+    max_steps = max(1, math.ceil(case.settling.max_time / dt))
+    quiet = 0
+    report = None
+    for n in range(1, max_steps + 1):
+        report = advance(setup.settling_boundaries, "settling")
+        speed = float(np.hypot(*particles.velocity[m]))
+        quiet = quiet + 1 if speed < tolerance else 0
+        if progress is not None:
+            progress("settling", n, max_steps)
+        if quiet >= hold_steps:
+            break
+    else:
+        raise SettlingFailed(
+            f"settling: the mobile disc's speed {speed:.3g} m/s is still above {tolerance:.3g} m/s "
+            f"({case.settling.speed_tolerance:g} √(g d)) after {max_steps} steps, t = {state.time:.4g} s "
+            f"(settling.max_time = {case.settling.max_time:g} s)"
+        )
+    settling = SettlingReport(n, state.time, speed, (float(particles.position[m, 0]), float(particles.position[m, 1])))
+
+    # -- phase 2: forcing --------------------------------------------------------------------
+    state.time, state.step = 0.0, 0
+    period = grid.length_x
+    pivot = particles.position[down].copy()
+    alpha0 = float(_diag.pivot_angle(particles.position[m], pivot, period))
+    weight = setup.submerged_weight
+    rows = {name: [] for name in TIME_SERIES_UNITS}
+
+    def record(report: CoupledStepReport) -> None:
+        drag, lift = (float(v) for v in report.forces.fluid_force[m])
+        centre = particles.position[m]
+        u_ref = float(_diag.reference_velocity(state.velocity, grid, centre, d, case.reference_velocity))
+        alpha = float(_diag.pivot_angle(centre, pivot, period))
+        contacts = report.contacts.contacts
+        fluid_report = report.fluid
+        values = {
+            "step": state.step, "time": state.time, "drag": drag, "lift": lift, "submerged_weight": weight,
+            "reference_velocity": u_ref,
+            "support_force_upstream": contacts.normal_force_between(m, up),
+            "support_force_downstream": contacts.normal_force_between(m, down),
+            "pivot_angle": alpha, "rotation_about_pivot": alpha0 - alpha,
+            "position_x": centre[0], "position_y": centre[1],
+            "velocity_x": particles.velocity[m, 0], "velocity_y": particles.velocity[m, 1],
+            "angle": particles.angle[m], "angular_velocity": particles.angular_velocity[m],
+            "momentum_x": _diag.domain_momentum_x(state.velocity, state.density, grid),
+            "pressure_outer_iterations": fluid_report.outer_iterations,
+            "pressure_inner_iterations": fluid_report.inner_iterations,
+            "max_divergence": fluid_report.max_divergence, "max_courant": fluid_report.max_courant,
+        }
+        for name, value in values.items():
+            rows[name].append(float(value))
+
+    snapshot_writer = None
+    if output_path is not None:
+        from ..io import RunWriter
+
+        output_path = Path(output_path)
+        output_path.parent.mkdir(parents=True, exist_ok=True)
+        snapshot_writer = RunWriter(output_path, case, grid=grid if case.snapshot_interval > 0 else None,
+                                    units=TIME_SERIES_UNITS, particle_diameters=particles.diameter)
+    try:
+        record(report)
+        if snapshot_writer is not None and case.snapshot_interval > 0:
+            snapshot_writer.append_snapshot(state.time, 0, _snapshot_fields(state, setup, workspace.coverage), particles.position)
+        threshold = math.radians(case.onset.rotation_threshold)
+        onset_seen, stop_at = False, None
+        for n in range(1, case.forcing_steps + 1):
+            report = advance(setup.forcing_boundaries, "forcing")
+            record(report)
+            if snapshot_writer is not None and case.snapshot_interval > 0 and n % case.snapshot_interval == 0:
+                snapshot_writer.append_snapshot(state.time, n, _snapshot_fields(state, setup, workspace.coverage), particles.position)
+            if progress is not None:
+                progress("forcing", n, case.forcing_steps)
+            # online stopping rule (the events themselves are detected afterwards from the series)
+            if not onset_seen and rows["rotation_about_pivot"][-1] > threshold and rows["support_force_upstream"][-1] <= 0.0:
+                onset_seen = True
+            if onset_seen and stop_at is None and rows["support_force_upstream"][-1] <= 0.0 and rows["support_force_downstream"][-1] <= 0.0:
+                stop_at = n + case.onset.release_margin_steps
+            if stop_at is not None and n >= stop_at:
+                break
+        series = _finish_series(rows, case, setup)
+        events = _diag.detect_events(series, case.onset)
+        statistics = _diag.onset_statistics(series, events, setup.time_scale).as_dict()
+        if snapshot_writer is not None:
+            snapshot_writer.write_time_series(series)
+            snapshot_writer.write_events(events)
+            snapshot_writer.write_statistics(statistics)
+            snapshot_writer.close()
+    except BaseException:
+        if snapshot_writer is not None:
+            snapshot_writer.abort()
+        raise
+    return IncipientMotionResult(case, setup, settling, series, events, statistics,
+                                 output_path, state, particles)
+
+
+def _finish_series(rows: dict, case: IncipientMotionCase, setup: IncipientMotionSetup) -> dict:
+    """Arrays from the recorded rows plus the derived columns (normalised forces, D, D*, γ, τ_b, θ)."""
+    series = {name: np.asarray(values, dtype=float) for name, values in rows.items() if values}
+    series["step"] = series["step"].astype(np.int64)
+    for name in ("pressure_outer_iterations", "pressure_inner_iterations"):
+        series[name] = series[name].astype(np.int64)
+    d = case.particle_diameter
+    alpha0 = series["pivot_angle"][0]
+    series.update(_diag.rolling_columns(series["drag"], series["lift"], series["reference_velocity"], alpha0,
+                                        setup.submerged_weight, d, case.fluid_density, case.kinematic_viscosity,
+                                        case.onset.gamma_min_drag_fraction))
+    series["time_normalised"] = series["time"] / setup.time_scale
+    if series["time"].size >= 2:
+        tau = _diag.bed_shear_stress_momentum_budget(series["time"], series["momentum_x"], setup.pressure_drop,
+                                                      setup.grid.length_y, setup.grid.length_x)
+    else:
+        tau = np.full(series["time"].size, np.nan)
+    series["bed_shear_stress"] = np.asarray(tau, dtype=float)
+    series["shields"] = _diag.shields_number(series["bed_shear_stress"], d, case.specific_gravity * case.fluid_density,
+                                             case.fluid_density, case.gravity)
+    missing = set(TIME_SERIES_UNITS) - set(series)
+    if missing:
+        raise AssertionError(f"time series lacks {sorted(missing)}")
+    return {name: series[name] for name in TIME_SERIES_UNITS}

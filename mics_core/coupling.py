@@ -1,0 +1,162 @@
+"""The particle-coupled MICS step: SPEC.md §3 steps 5–8 around the fluid step (paper eqs. 13–15).
+
+One step n → n+1 of the mixture with particles:
+
+1–4. The fluid step of :mod:`mics_core.step` on the mixture (ρ carries σ inside the discs):
+     predictor (eq. 3), faces (eq. 4), C-HSMAC (eqs. 9–11), PG (eq. 12) → u_f^{n+1}, p^{n+1}.
+5.   Fluid force and torque on every particle, eq. (15), from the *same* terms the fluid step used:
+     a_c = A_c + V_c + ā_p,c (advection rate, viscous rate and the PG centre value of −(1/ρ)∇p
+     including the mean drop G), f_k = Σ_c α_kc ΔV σ_k a_c (:func:`mics_core.particles.fluid_force`).
+6.   Particle motion, eqs. (13)–(14), with DEM contacts sub-cycled (:func:`mics_core.contacts.advance`),
+     the hydrodynamic force frozen over the fluid step. The body force depends on the gravity
+     placement (SPEC §2):
+
+     * ``PARTICLE_EQUATION`` (default): the submerged weight (σ − ρ_f) V g of eq. (13);
+     * ``GRID``: the grid body force F = (1 − ρ_f/ρ) g that entered the faces, integrated over the
+       particle's cells with the eq. (15) weights, Σ_c α_kc ΔV σ_k ā_F,c (and its torque).
+       Eq. (13) then has no separate gravity term. F_D, F_L stay the eq. (15) surface-force part.
+
+7.   Geometry: volume fractions, ρ and μ at the new positions (:mod:`mics_core.particles`).
+8.   Weighted averaging of u at centres and faces with the rigid motion v_k + ω_k ẑ × r
+     (SPEC §5.2 and the face [choice] documented in :mod:`mics_core.particles`).
+     p^{n+1} = p_f^{n+1} [choice].
+
+Fixed particles keep v = ω = 0 but get their forces (for the bed shear stress). Everything here is
+driver code; the kernels live in the concept modules.
+
+Momentum-exchange force (SPEC §8a, a diagnostic reported every step)
+    ``CoupledStepReport.momentum_exchange_force`` is F_mx,k = Σ_c (α_c/s_c) α_kc ρ_c ΔV (u_f,c^{n+1} − U_k^n(x_c)) / Δt
+    (and the matching torque), evaluated after step 4 with the step-n particle velocities and coverage
+    (:func:`mics_core.particles.rigid_momentum_exchange`, grid weight α ρ_c). Since step 8 removes
+    Σ_c w (u_f − U^{n+1}), F_mx = (momentum removed by step 8 + Σ_c w ΔV (U^{n+1} − U^n)) / Δt, i.e. "removed
+    momentum plus the change of the particle's own momentum" up to the partially covered cells; for a
+    fixed particle it is exactly the momentum step 8 removes per unit time. Reported, not used to move
+    the particles.
+
+Coupling scheme (:class:`CouplingScheme`)
+    ``EXPLICIT`` (default) is the paper's order above and is unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from . import contacts as _contacts
+from . import particles as _particles
+from .boundary import BoundaryConditions
+from .grid import Grid
+from .parameters import ContactParameters, FluidProperties, GravityPlacement, SolverSettings
+from .state import FlowState, ParticleSet
+from .step import FluidWorkspace, StepReport, step as fluid_step
+
+
+class CouplingScheme(Enum):
+    """Order of the particle coupling within a step.
+
+    EXPLICIT (default): the paper's order, SPEC §3 steps 1–8 (fluid step on the mixture, eq. 15, motion,
+    geometry, rigid averaging).
+    """
+
+    EXPLICIT = "explicit"
+
+
+@dataclass(frozen=True)
+class ParticleForces:
+    """Forces on every particle during one step (per metre of span).
+
+    fluid_force : (n, 2) [N/m] eq. (15) surface-force part (F_D, F_L for the mobile disc).
+    fluid_torque : (n,) [N] its torque about each centre.
+    body_force : (n, 2) [N/m] submerged weight (or the grid body force integrated, GRID placement).
+    contact_force : (n, 2) [N/m] DEM force averaged over the step (impulse/Δt).
+    contact_torque : (n,) [N].
+    """
+
+    fluid_force: np.ndarray
+    fluid_torque: np.ndarray
+    body_force: np.ndarray
+    contact_force: np.ndarray
+    contact_torque: np.ndarray
+
+
+@dataclass(frozen=True)
+class CoupledStepReport:
+    """What one coupled step did: the fluid part, the contacts and the forces."""
+
+    fluid: StepReport
+    contacts: _contacts.ContactReport
+    forces: ParticleForces
+    momentum_exchange_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    """(n, 2) [N/m] the SPEC §8a momentum-exchange force (module docstring); diagnostic only."""
+    momentum_exchange_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(n,) [N] its torque."""
+
+
+class CoupledWorkspace:
+    """Preallocated work of the coupled step for one grid and one set of particles."""
+
+    def __init__(self, grid: Grid, boundaries: BoundaryConditions, particles: ParticleSet) -> None:
+        self.fluid = FluidWorkspace(grid, boundaries)
+        self.coverage = _particles.Coverage.build(grid, boundaries, particles)
+        self.acceleration = np.zeros((2,) + grid.shape)
+        n = particles.count
+        self.force = np.zeros((n, 2))
+        self.torque = np.zeros(n)
+        self.body_force = np.zeros((n, 2))
+        self.body_torque = np.zeros(n)
+
+
+def place_particles(state: FlowState, particles: ParticleSet, fluid: FluidProperties, workspace: CoupledWorkspace) -> None:
+    """Steps 7–8 at the current particle positions: coverage, ρ, μ and the rigid motion on the grid.
+
+    Call once on the initial state before the first :func:`coupled_step`.
+    """
+    ws = workspace
+    ws.coverage.update(particles)
+    _particles.update_mixture_properties(ws.coverage, particles, fluid, state.density, state.viscosity)
+    ws.fluid.ghosts.scalar.fill(state.density)
+    ws.fluid.ghosts.scalar.fill(state.viscosity)
+    _particles.impose_rigid_motion(ws.coverage, particles, state.velocity)
+    _particles.impose_rigid_face_velocity(ws.coverage, particles, state.face_velocity)
+    ws.fluid.ghosts.velocity.fill(state.velocity)
+
+
+def coupled_step(state: FlowState, particles: ParticleSet, contact_state: _contacts.ContactState, grid: Grid,
+                 boundaries: BoundaryConditions, fluid: FluidProperties, settings: SolverSettings,
+                 contact_parameters: ContactParameters, workspace: CoupledWorkspace,
+                 scheme: CouplingScheme = CouplingScheme.EXPLICIT) -> CoupledStepReport:
+    """Advance fluid and particles one step in place (SPEC §3 steps 1–8) and report.
+
+    ``scheme`` selects the coupling order (:class:`CouplingScheme`, default the paper's).
+    Raises nothing about divergence: the caller's guards judge the report (as for the fluid step).
+    """
+    if scheme is not CouplingScheme.EXPLICIT:
+        raise ValueError(f"unknown coupling scheme {scheme!r}; valid: {[s.value for s in CouplingScheme]}")
+    ws = workspace
+    dt = settings.time_step
+    fluid_report = fluid_step(state, grid, boundaries, fluid, settings, ws.fluid)  # steps 1–4
+    # SPEC §8a diagnostic: momentum gained by the particles' cells, grid weight, before imposition
+    exchange, exchange_torque = _particles.rigid_momentum_exchange(ws.coverage, particles, state.velocity,
+                                                                   state.density)
+    exchange /= dt
+    exchange_torque /= dt
+    # step 5: eq. (15) from the terms of steps 1 and 4
+    np.add(ws.fluid.advection, ws.fluid.viscous, out=ws.acceleration)
+    ws.acceleration += ws.fluid.pressure_acceleration
+    _particles.fluid_force(ws.coverage, particles, ws.acceleration, ws.force, ws.torque)
+    fluid_force, fluid_torque = ws.force.copy(), ws.torque.copy()
+    # step 6: body force by placement, then DEM-sub-cycled motion
+    if settings.gravity_placement is GravityPlacement.PARTICLE_EQUATION:
+        ws.body_force[...] = _particles.submerged_weight(particles, fluid.density, fluid.gravity)
+        ws.body_torque.fill(0.0)
+    else:
+        _particles.fluid_force(ws.coverage, particles, ws.fluid.body_acceleration, ws.body_force, ws.body_torque)
+    contact_report = _contacts.advance(particles, contact_state, fluid_force + ws.body_force,
+                                       fluid_torque + ws.body_torque, dt, contact_parameters, grid, boundaries)
+    # steps 7–8
+    place_particles(state, particles, fluid, ws)
+    forces = ParticleForces(fluid_force, fluid_torque, ws.body_force.copy(),
+                            contact_report.contact_force, contact_report.contact_torque)
+    return CoupledStepReport(fluid_report, contact_report, forces, exchange, exchange_torque)

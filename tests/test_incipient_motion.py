@@ -1,0 +1,94 @@
+"""The paper's incipient-motion case end to end (SPEC §8; issue: settling, forcing, events, output)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mics_core.cases.incipient_motion import EVENT_NAMES, TIME_SERIES_UNITS, IncipientMotionCase, SettlingFailed, run
+from mics_core.cases.incipient_motion import SettlingSettings
+from mics_core.io import read_run
+
+
+@pytest.fixture(scope="module")
+def still_water():
+    """Settle, then 300 more steps with no pressure drop (r = 0): the forcing phase is still water."""
+    return run(IncipientMotionCase(pressure_drop_ratio=0.0, forcing_steps=300))
+
+
+@pytest.fixture(scope="module")
+def paper():
+    """The paper's case at its defaults (r = 1.02, 8 cells per diameter, Δt = 2e-4 s)."""
+    return run(IncipientMotionCase())
+
+
+def test_settled_disc_is_at_rest_and_carried_by_its_contacts(still_water):
+    ts, setup = still_water.time_series, still_water.setup
+    d, fg = still_water.case.particle_diameter, setup.submerged_weight
+    assert still_water.settling.final_speed < 1e-3 * setup.velocity_scale
+    # no drift over the 300 steps after settling
+    drift = np.hypot(ts["position_x"] - ts["position_x"][0], ts["position_y"] - ts["position_y"][0])
+    assert drift.max() < 1e-4 * d
+    # time-averaged fluid forces below 2 % of the submerged weight
+    assert abs(ts["drag"].mean()) < 0.02 * fg
+    assert abs(ts["lift"].mean()) < 0.02 * fg
+    # the rolling criterion is negative throughout (no forcing): D = −F_G sin 30° at rest
+    assert np.all(ts["rolling_criterion"] < 0)
+    assert ts["rolling_criterion"].mean() == pytest.approx(-0.5, abs=0.02)
+    # vertical components of the two pocket contacts carry the weight (cos 30° each)
+    carried = (ts["support_force_upstream"] + ts["support_force_downstream"]) * math.cos(math.radians(30))
+    # normal forces alone carry ≥ 90 % (friction carries the rest: the pocket is statically indeterminate)
+    assert np.all(carried > 0.9 * fg)
+    assert all(math.isnan(still_water.events[name]) for name in ("t_D", "t_C1", "t_C2"))
+
+
+def test_pivot_angle_of_the_settled_disc_is_thirty_degrees(still_water):
+    assert math.degrees(still_water.time_series["pivot_angle"][0]) == pytest.approx(30.0, abs=0.05)
+
+
+def test_paper_case_rolls_out_and_reproduces_the_papers_qualitative_findings(paper):
+    ev = paper.events
+    assert all(np.isfinite(ev[name]) for name in EVENT_NAMES)
+    # order of events: D turns positive, then the disc rolls (C1), then leaves the pocket (C2)
+    assert ev["t_D"] < ev["t_C1"] < ev["t_C2"]
+    # the paper: the criterion built on the equilibrium drag coefficient predicts onset much later
+    assert ev["t_D_star"] > 2 * ev["t_C1"]
+    # the paper: γ = F_D*/F_D < 1 before onset
+    assert paper.statistics["gamma_max"] < 1.0
+    # the run stops a margin after the release
+    ts = paper.time_series
+    assert len(ts["time"]) < paper.case.forcing_steps + 1
+    assert ts["time"][-1] == pytest.approx(ev["t_C2"] + paper.case.onset.release_margin_steps * paper.setup.time_step, rel=1e-9)
+    # solver health every step
+    assert ts["max_divergence"].max() < paper.case.pressure.divergence_tolerance
+    assert ts["max_courant"].max() < 1.0
+
+
+def test_time_series_carries_every_column_with_one_row_per_step(paper):
+    ts = paper.time_series
+    assert list(ts) == list(TIME_SERIES_UNITS)
+    n = len(ts["time"])
+    assert all(len(v) == n for v in ts.values())
+    assert np.all(np.diff(ts["time"]) > 0)
+    assert np.allclose(np.diff(ts["time"]), paper.setup.time_step)
+
+
+def test_run_output_round_trips_with_snapshots_and_xdmf(tmp_path):
+    case = IncipientMotionCase(forcing_steps=20, snapshot_interval=10)
+    path = tmp_path / "run" / "result.h5"
+    result = run(case, output_path=path)
+    data = read_run(path)
+    assert set(data.time_series) == set(TIME_SERIES_UNITS)
+    np.testing.assert_array_equal(data.time_series["drag"], result.time_series["drag"])
+    assert data.units["drag"] == "N/m"
+    assert data.config["cells_per_diameter"] == 8
+    assert data.snapshots.times.shape == (3,)
+    assert data.snapshots.field("vorticity", 0).shape == (48, 40)
+    assert path.with_suffix(".xmf").exists()
+    assert "numpy" in " ".join(data.provenance)
+
+
+def test_settling_that_cannot_finish_fails_with_a_clear_message():
+    case = IncipientMotionCase(settling=SettlingSettings(max_time=0.004))
+    with pytest.raises(SettlingFailed, match=r"settling: .*after 20 steps.*settling.max_time = 0.004 s"):
+        run(case)
