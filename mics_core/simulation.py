@@ -179,3 +179,35 @@ class FluidCase:
         """A :class:`Simulation` over this case's state (which it then advances in place)."""
         return Simulation(self.grid, self.boundaries, self.state, self.fluid, self.settings, observers)
 
+
+
+class TextProgress:
+    """A plain-text progress indication for long runs (standard library only).
+
+    Use as the ``progress`` callback of a case's ``run``: called as ``progress(phase, step, total)``,
+    it prints ``phase step/total (percent) elapsed, ETA`` to ``stream`` at most every ``interval``
+    seconds and at the end of each phase. ``total`` is the phase's maximum number of steps, so the
+    ETA is an upper bound when a run can stop early (e.g. after the release).
+    """
+
+    def __init__(self, stream=None, interval: float = 1.0) -> None:
+        import sys
+        import time
+
+        self._stream = stream if stream is not None else sys.stderr
+        self._interval = interval
+        self._clock = time.perf_counter
+        self._phase: str | None = None
+        self._start = self._last = 0.0
+
+    def __call__(self, phase: str, step: int, total: int) -> None:
+        now = self._clock()
+        if phase != self._phase:
+            self._phase, self._start, self._last = phase, now, now
+        if now - self._last < self._interval and step < total:
+            return
+        self._last = now
+        elapsed = now - self._start
+        eta = elapsed * (total - step) / step if step else float("nan")
+        print(f"{phase} {step}/{total} ({100.0 * step / total:.0f} %) {elapsed:.1f} s, ETA ≤ {eta:.1f} s",
+              file=self._stream, flush=True)

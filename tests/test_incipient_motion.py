@@ -92,3 +92,16 @@ def test_settling_that_cannot_finish_fails_with_a_clear_message():
     case = IncipientMotionCase(settling=SettlingSettings(max_time=0.004))
     with pytest.raises(SettlingFailed, match=r"settling: .*after 20 steps.*settling.max_time = 0.004 s"):
         run(case)
+
+
+def test_text_progress_reports_phases_and_an_eta():
+    import io
+
+    from mics_core.simulation import TextProgress
+
+    stream = io.StringIO()
+    progress = TextProgress(stream=stream, interval=0.0)
+    run(IncipientMotionCase(forcing_steps=10), progress=progress)
+    lines = stream.getvalue().splitlines()
+    assert any(line.startswith("settling ") for line in lines)
+    assert lines[-1].startswith("forcing 10/10 (100 %)") and "ETA" in lines[-1]

@@ -1,0 +1,62 @@
+"""Grid convergence of the rolling onset in the paper's case (issue 4; SPEC §8, §8a).
+
+Runs the paper's case (r = 1.02, Δt = 2e-4 s fixed so that only the space discretisation changes)
+at 8, 12, 16 and 24 cells per diameter and both gravity placements (SPEC §2), and writes a markdown
+table of t_D, t_D*, C1, C2 (normalised by √(d/g)), γ statistics and the onset state, with the
+Richardson extrapolation / GCI (Celik et al. 2008, safety factor 1.25) from the three finest grids.
+
+    python validation/onset_convergence.py [--out docs/validation/onset_convergence.md]
+
+About 30 s on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from mics_core.cases.incipient_motion import IncipientMotionCase, run
+from mics_core.parameters import GravityPlacement
+from mics_study.extract import grid_convergence
+
+RESOLUTIONS = (8, 12, 16, 24)
+EVENTS = ("t_D", "t_D_star", "t_C1", "t_C2")
+
+
+def _fmt(value: float, digits: int = 3) -> str:
+    return "—" if not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("docs/validation/onset_convergence.md"))
+    args = parser.parse_args()
+    lines = ["| placement | d/Δx | t_D | t_D* | C1 | C2 | γ mean | γ max | U_ref at C1 [m/s] | Re at C1 | Shields at C1 | settled D/F_G |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    gci_lines = ["| placement | event | observed order | extrapolated | GCI (fine) | convergence |", "|---|---|---|---|---|---|"]
+    for placement in GravityPlacement:
+        table = {}
+        for n in RESOLUTIONS:
+            result = run(IncipientMotionCase(cells_per_diameter=n, gravity_placement=placement))
+            ev, st = result.events_normalised, result.statistics
+            table[n] = ev
+            lines.append(
+                f"| {placement.value} | {n} | " + " | ".join(_fmt(ev[e]) for e in EVENTS)
+                + f" | {_fmt(st['gamma_mean'], 4)} | {_fmt(st['gamma_max'], 4)} | {_fmt(st['onset_reference_velocity'])}"
+                f" | {_fmt(st['onset_reynolds'], 0)} | {_fmt(st['onset_shields'])} | {_fmt(result.time_series['rolling_criterion'][0])} |")
+            print(lines[-1], flush=True)
+        for event in EVENTS:
+            gc = grid_convergence(RESOLUTIONS, [table[n][event] for n in RESOLUTIONS])
+            gci_lines.append(f"| {placement.value} | {event} | {_fmt(gc['observed_order'], 2)} | {_fmt(gc['extrapolated'])}"
+                             f" | {_fmt(100 * gc['gci_fine'], 1)} % | {gc['convergence']} |")
+            print(gci_lines[-1], flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    text = ("Event times in t/√(d/g); Δt = 2e-4 s at every resolution; Richardson/GCI from 12, 16, 24 cells per "
+            "diameter.\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n")
+    args.out.write_text(text)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
