@@ -294,7 +294,7 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
         face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
         float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
         int(settings.max_outer_iterations), int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps,
-        h.level_offset, h.neighbour, h.parent, h.colour, h.slot_kind, h.factor, h.boundary_factor,
-        h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.level_residual,
+        h.level_offset, h.level_dims, h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor,
+        h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs,
         s.work, s.rhs, ws.phi, ws.divergence)
     return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))

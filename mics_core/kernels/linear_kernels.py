@@ -152,46 +152,137 @@ def coarsest_inverse(level_offset, neighbour, weight, diagonal, singular, invers
 
 
 # -- operator and smoother -----------------------------------------------------------------------
+# Every kernel below works on one level of n0 × n1 cells starting at the global index ``start``
+# (cell (i, j) is c = start + i·n1 + j). Cells away from the level's edges (0 < i < n0−1,
+# 0 < j < n1−1) have the neighbours c ∓ n1 (slots 0, 1) and c ∓ 1 (slots 2, 3) and are computed
+# with these direct offsets; edge cells read the neighbour table (periodic wrap, boundary slots with
+# W = 0). Both paths evaluate the same expression in the same slot order, so the result does not
+# depend on which path a cell takes (the Gauss–Seidel pass, which skips every second cell, always
+# reads the table). Hot loops index with unsigned integers (``np.uint64``): numba then omits its
+# negative-index wraparound test, which otherwise costs about half the time of these loops.
 @njit(cache=True)
-def apply_operator(x, out, start, stop, neighbour, weight, diagonal):
-    """out_c = (M x)_c for cells start ≤ c < stop (global indices)."""
-    for c in range(start, stop):
-        acc = diagonal[c] * x[c]
-        for k in range(4):
-            acc -= weight[k, c] * x[neighbour[k, c]]
-        out[c] = acc
-
-
-@njit(cache=True)
-def residual(x, rhs, out, start, stop, neighbour, weight, diagonal):
-    """out_c = rhs_c − (M x)_c for start ≤ c < stop."""
-    for c in range(start, stop):
-        acc = rhs[c] - diagonal[c] * x[c]
-        for k in range(4):
-            acc += weight[k, c] * x[neighbour[k, c]]
-        out[c] = acc
+def _apply_cell(x, out, c, neighbour, weight, diagonal):
+    acc = diagonal[c] * x[c]
+    for k in range(4):
+        acc -= weight[k, c] * x[neighbour[k, c]]
+    out[c] = acc
 
 
 @njit(cache=True)
-def gauss_seidel_colour(x, rhs, start, stop, colour, wanted, neighbour, weight, diagonal):
-    """One Gauss–Seidel pass over the cells of one colour (red = 0, black = 1) of one level."""
-    for c in range(start, stop):
-        if colour[c] == wanted:
+def _residual_cell(x, rhs, c, neighbour, weight, diagonal):
+    acc = rhs[c] - diagonal[c] * x[c]
+    for k in range(4):
+        acc += weight[k, c] * x[neighbour[k, c]]
+    return acc
+
+
+@njit(cache=True)
+def apply_operator(x, out, start, n0, n1, neighbour, weight, diagonal):
+    """out_c = (M x)_c on the level of ``n0 × n1`` cells starting at global index ``start``."""
+    w0, w1, w2, w3 = weight[0], weight[1], weight[2], weight[3]
+    s, one = np.uint64(n1), np.uint64(1)
+    for i in range(n0):
+        row = start + i * n1
+        if 0 < i < n0 - 1 and n1 > 2:
+            _apply_cell(x, out, row, neighbour, weight, diagonal)
+            for c in range(np.uint64(row + 1), np.uint64(row + n1 - 1)):
+                out[c] = (diagonal[c] * x[c] - w0[c] * x[c - s] - w1[c] * x[c + s]
+                          - w2[c] * x[c - one] - w3[c] * x[c + one])
+            _apply_cell(x, out, row + n1 - 1, neighbour, weight, diagonal)
+        else:
+            for c in range(row, row + n1):
+                _apply_cell(x, out, c, neighbour, weight, diagonal)
+
+
+@njit(cache=True)
+def residual(x, rhs, out, start, n0, n1, neighbour, weight, diagonal):
+    """out_c = rhs_c − (M x)_c on the level of ``n0 × n1`` cells starting at ``start``."""
+    w0, w1, w2, w3 = weight[0], weight[1], weight[2], weight[3]
+    s, one = np.uint64(n1), np.uint64(1)
+    for i in range(n0):
+        row = start + i * n1
+        if 0 < i < n0 - 1 and n1 > 2:
+            out[row] = _residual_cell(x, rhs, row, neighbour, weight, diagonal)
+            for c in range(np.uint64(row + 1), np.uint64(row + n1 - 1)):
+                out[c] = (rhs[c] - diagonal[c] * x[c] + w0[c] * x[c - s] + w1[c] * x[c + s]
+                          + w2[c] * x[c - one] + w3[c] * x[c + one])
+            out[row + n1 - 1] = _residual_cell(x, rhs, row + n1 - 1, neighbour, weight, diagonal)
+        else:
+            for c in range(row, row + n1):
+                out[c] = _residual_cell(x, rhs, c, neighbour, weight, diagonal)
+
+
+@njit(cache=True)
+def restrict_residual(x, rhs, start, n0, n1, neighbour, weight, diagonal, parent):
+    """rhs_{parent(c)} += rhs_c − (M x)_c over one level (the coarse entries must be zero on entry).
+
+    Residual and restriction (sum over the aggregate) in one pass; the coarse sums accumulate in
+    ascending fine index, as a separate restriction pass would.
+    """
+    w0, w1, w2, w3 = weight[0], weight[1], weight[2], weight[3]
+    s, one = np.uint64(n1), np.uint64(1)
+    for i in range(n0):
+        row = start + i * n1
+        if 0 < i < n0 - 1 and n1 > 2:
+            rhs[parent[row]] += _residual_cell(x, rhs, row, neighbour, weight, diagonal)
+            for c in range(np.uint64(row + 1), np.uint64(row + n1 - 1)):
+                rhs[np.uint64(parent[c])] += (rhs[c] - diagonal[c] * x[c] + w0[c] * x[c - s] + w1[c] * x[c + s]
+                                              + w2[c] * x[c - one] + w3[c] * x[c + one])
+            last = row + n1 - 1
+            rhs[parent[last]] += _residual_cell(x, rhs, last, neighbour, weight, diagonal)
+        else:
+            for c in range(row, row + n1):
+                rhs[parent[c]] += _residual_cell(x, rhs, c, neighbour, weight, diagonal)
+
+
+@njit(cache=True)
+def gauss_seidel_colour(x, rhs, start, n0, n1, wanted, neighbour, weight, diagonal):
+    """One Gauss–Seidel pass over the cells of one colour (red = 0, black = 1) of one level.
+
+    Colour of cell (i, j) = (i + j) mod 2; the cells of a colour are visited in ascending index
+    (row by row, every second cell), which fixes the result also when a periodic axis with an odd
+    count makes two neighbours share a colour. Neighbours from the table (unsigned indices).
+    """
+    for i in range(n0):
+        row = start + i * n1
+        for j in range((wanted + i) % 2, n1, 2):
+            c = np.uint64(row + j)
             d = diagonal[c]
             if d > 0.0:
                 acc = rhs[c]
                 for k in range(4):
-                    acc += weight[k, c] * x[neighbour[k, c]]
+                    acc += weight[k, c] * x[np.uint64(neighbour[k, c])]
                 x[c] = acc / d
 
 
 @njit(cache=True)
-def v_cycle(rhs_fine, out_fine, level_offset, neighbour, weight, diagonal, parent, colour, inverse,
-            x_all, rhs_all, res_all, sweeps):
+def _first_red_pass(x, rhs, start, n0, n1, two_colour, neighbour, weight, diagonal):
+    """The first red Gauss–Seidel pass of one level from the zero guess (``x`` zero on entry).
+
+    On a two-colourable level (no periodic axis with an odd count) a red cell only sees black
+    neighbours, all still zero, so the pass reduces to x_c = rhs_c / diag_c on the red cells.
+    """
+    if two_colour:
+        for i in range(n0):
+            row = start + i * n1
+            for j in range(i % 2, n1, 2):
+                c = np.uint64(row + j)
+                d = diagonal[c]
+                if d > 0.0:
+                    x[c] = rhs[c] / d
+    else:
+        gauss_seidel_colour(x, rhs, start, n0, n1, 0, neighbour, weight, diagonal)
+
+
+@njit(cache=True)
+def v_cycle(rhs_fine, out_fine, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
+            x_all, rhs_all, sweeps):
     """One symmetric V-cycle for M z = r with zero initial guess: ``out_fine`` ← z ≈ M⁻¹ r.
 
-    ``x_all``, ``rhs_all``, ``res_all`` are work vectors over all levels. ``sweeps`` red–black
-    Gauss–Seidel sweeps before (red→black) and after (black→red) each coarse correction.
+    ``x_all`` and ``rhs_all`` are work vectors over all levels; ``level_dims[ℓ]`` = (n0, n1) of
+    level ℓ and ``two_colour[ℓ]`` whether its red cells only neighbour black ones. ``sweeps``
+    red–black Gauss–Seidel sweeps before (red→black) and after (black→red) each coarse correction;
+    the residual is restricted in the same pass that computes it.
     """
     levels = level_offset.shape[0] - 1
     n0 = level_offset[1]
@@ -200,17 +291,18 @@ def v_cycle(rhs_fine, out_fine, level_offset, neighbour, weight, diagonal, paren
     # down
     for level in range(levels - 1):
         a, b = level_offset[level], level_offset[level + 1]
+        m0, m1 = level_dims[level, 0], level_dims[level, 1]
         for c in range(a, b):
             x_all[c] = 0.0
-        for _ in range(sweeps):
-            gauss_seidel_colour(x_all, rhs_all, a, b, colour, 0, neighbour, weight, diagonal)
-            gauss_seidel_colour(x_all, rhs_all, a, b, colour, 1, neighbour, weight, diagonal)
-        residual(x_all, rhs_all, res_all, a, b, neighbour, weight, diagonal)
-        cb, ce = b, level_offset[level + 2]
-        for cc in range(cb, ce):
+        for sweep in range(sweeps):
+            if sweep == 0:
+                _first_red_pass(x_all, rhs_all, a, m0, m1, two_colour[level], neighbour, weight, diagonal)
+            else:
+                gauss_seidel_colour(x_all, rhs_all, a, m0, m1, 0, neighbour, weight, diagonal)
+            gauss_seidel_colour(x_all, rhs_all, a, m0, m1, 1, neighbour, weight, diagonal)
+        for cc in range(b, level_offset[level + 2]):
             rhs_all[cc] = 0.0
-        for c in range(a, b):
-            rhs_all[parent[c]] += res_all[c]
+        restrict_residual(x_all, rhs_all, a, m0, m1, neighbour, weight, diagonal, parent)
     # coarsest: dense inverse
     a, b = level_offset[levels - 1], level_offset[levels]
     n = b - a
@@ -219,25 +311,27 @@ def v_cycle(rhs_fine, out_fine, level_offset, neighbour, weight, diagonal, paren
         for q in range(n):
             acc += inverse[r, q] * rhs_all[a + q]
         x_all[a + r] = acc
-    # up
+    # up: piecewise-constant prolongation, then black→red
     for level in range(levels - 2, -1, -1):
         a, b = level_offset[level], level_offset[level + 1]
-        for c in range(a, b):
-            x_all[c] += x_all[parent[c]]
+        m0, m1 = level_dims[level, 0], level_dims[level, 1]
+        for c in range(np.uint64(a), np.uint64(b)):
+            x_all[c] += x_all[np.uint64(parent[c])]
         for _ in range(sweeps):
-            gauss_seidel_colour(x_all, rhs_all, a, b, colour, 1, neighbour, weight, diagonal)
-            gauss_seidel_colour(x_all, rhs_all, a, b, colour, 0, neighbour, weight, diagonal)
+            gauss_seidel_colour(x_all, rhs_all, a, m0, m1, 1, neighbour, weight, diagonal)
+            gauss_seidel_colour(x_all, rhs_all, a, m0, m1, 0, neighbour, weight, diagonal)
     for c in range(n0):
         out_fine[c] = x_all[c]
 
 
 @njit(cache=True)
-def precondition(kind, r, z, level_offset, neighbour, weight, diagonal, parent, colour, inverse,
-                 x_all, rhs_all, res_all, sweeps):
+def precondition(kind, r, z, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
+                 x_all, rhs_all, sweeps):
     """z = K⁻¹ r for the preconditioner ``kind`` (0 none, 1 Jacobi, 2 multigrid V-cycle)."""
     n = level_offset[1]
     if kind == PRECONDITIONER_MULTIGRID:
-        v_cycle(r, z, level_offset, neighbour, weight, diagonal, parent, colour, inverse, x_all, rhs_all, res_all, sweeps)
+        v_cycle(r, z, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
+                x_all, rhs_all, sweeps)
     elif kind == PRECONDITIONER_JACOBI:
         for c in range(n):
             d = diagonal[c]
@@ -256,17 +350,27 @@ def _dot(a, b, n):
 
 
 @njit(cache=True)
-def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, neighbour, weight, diagonal, parent, colour,
-             inverse, x_all, rhs_all, res_all, sweeps, work):
+def _is_zero(x, n):
+    for c in range(n):
+        if x[c] != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, two_colour, neighbour, weight,
+             diagonal, parent, inverse, x_all, rhs_all, sweeps, work, true_residual):
     """Right-preconditioned Bi-CGSTAB (van der Vorst 1992) for M x = rhs on the finest level.
 
-    Stops when ‖rhs − M x‖₂ ≤ ``tolerance`` · ‖rhs‖₂ (true residual of the recurrence).
+    Stops when the recurrence residual satisfies ‖r‖₂ ≤ ``tolerance`` · ‖rhs‖₂. The vector updates
+    are fused with the inner products that follow them (each inner product still accumulates in
+    ascending index, as a separate pass would).
 
     Parameters
     ----------
     rhs : (N,) float64
     x : (N,) float64, in/out
-        Initial guess on entry, solution on exit.
+        Initial guess on entry, solution on exit (a zero guess skips the initial M x).
     tolerance : float
         Relative residual asked for.
     max_iterations : int
@@ -274,6 +378,9 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, neighbour, w
         Preconditioner (0 none, 1 Jacobi, 2 multigrid).
     work : (8, N) float64
         Work vectors.
+    true_residual : bool
+        Recompute ‖rhs − M x‖₂ at the end and report it (guards against recurrence drift);
+        otherwise the recurrence residual is reported.
 
     Returns
     -------
@@ -281,6 +388,7 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, neighbour, w
     relative_residual : float
     """
     n = level_offset[1]
+    n0, n1 = level_dims[0, 0], level_dims[0, 1]
     r = work[_R]
     rhat = work[_RHAT]
     p = work[_P]
@@ -294,21 +402,26 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, neighbour, w
         for c in range(n):
             x[c] = 0.0
         return 0, 0.0
-    residual(x, rhs, r, 0, n, neighbour, weight, diagonal)
+    if _is_zero(x, n):
+        for c in range(n):
+            r[c] = rhs[c]
+    else:
+        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
     norm_r = np.sqrt(_dot(r, r, n))
     if norm_r <= tolerance * norm_b:
         return 0, norm_r / norm_b
+    rho = 0.0
     for c in range(n):
         rhat[c] = r[c]
         p[c] = 0.0
         v[c] = 0.0
+        rho += rhat[c] * r[c]
     rho_old = 1.0
     alpha = 1.0
     omega = 1.0
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
-        rho = _dot(rhat, r, n)
         if rho == 0.0:  # breakdown: restart from the current residual
             for c in range(n):
                 rhat[c] = r[c]
@@ -321,41 +434,53 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, neighbour, w
         beta_ = (rho / rho_old) * (alpha / omega)
         for c in range(n):
             p[c] = r[c] + beta_ * (p[c] - omega * v[c])
-        precondition(kind, p, y, level_offset, neighbour, weight, diagonal, parent, colour, inverse,
-                     x_all, rhs_all, res_all, sweeps)
-        apply_operator(y, v, 0, n, neighbour, weight, diagonal)
+        precondition(kind, p, y, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
+                     x_all, rhs_all, sweeps)
+        apply_operator(y, v, 0, n0, n1, neighbour, weight, diagonal)
         denominator = _dot(rhat, v, n)
         if denominator == 0.0:
             break
         alpha = rho / denominator
+        ss = 0.0
         for c in range(n):
             x[c] += alpha * y[c]
-            s[c] = r[c] - alpha * v[c]
-        norm_s = np.sqrt(_dot(s, s, n))
+            sc = r[c] - alpha * v[c]
+            s[c] = sc
+            ss += sc * sc
+        norm_s = np.sqrt(ss)
         if norm_s <= tolerance * norm_b:
             for c in range(n):
                 r[c] = s[c]
             norm_r = norm_s
             break
-        precondition(kind, s, z, level_offset, neighbour, weight, diagonal, parent, colour, inverse,
-                     x_all, rhs_all, res_all, sweeps)
-        apply_operator(z, t, 0, n, neighbour, weight, diagonal)
-        tt = _dot(t, t, n)
+        precondition(kind, s, z, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
+                     x_all, rhs_all, sweeps)
+        apply_operator(z, t, 0, n0, n1, neighbour, weight, diagonal)
+        tt = 0.0
+        ts = 0.0
+        for c in range(n):
+            tt += t[c] * t[c]
+            ts += t[c] * s[c]
         if tt == 0.0:
             break
-        omega = _dot(t, s, n) / tt
+        omega = ts / tt
+        rr = 0.0
+        rho_old = rho
+        rho = 0.0
         for c in range(n):
             x[c] += omega * z[c]
-            r[c] = s[c] - omega * t[c]
-        norm_r = np.sqrt(_dot(r, r, n))
+            rc = s[c] - omega * t[c]
+            r[c] = rc
+            rr += rc * rc
+            rho += rhat[c] * rc
+        norm_r = np.sqrt(rr)
         if norm_r <= tolerance * norm_b:
             break
         if omega == 0.0:
             break
-        rho_old = rho
-    # report the true residual (guards against recurrence drift)
-    residual(x, rhs, r, 0, n, neighbour, weight, diagonal)
-    norm_r = np.sqrt(_dot(r, r, n))
+    if true_residual:
+        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
+        norm_r = np.sqrt(_dot(r, r, n))
     return iterations, norm_r / norm_b
 
 

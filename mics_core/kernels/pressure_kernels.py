@@ -261,8 +261,8 @@ def max_abs(a):
 @njit(cache=True)
 def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
            solver_tolerance, tightening, max_outer, max_inner, kind, singular, sweeps,
-           level_offset, neighbour, parent, colour, slot_kind, factor, boundary_factor,
-           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, res_all, work, rhs, phi, div):
+           level_offset, level_dims, two_colour, neighbour, parent, slot_kind, factor, boundary_factor,
+           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div):
     """C-HSMAC (paper eqs. 9–11, SPEC §4.3), in place on ``face_velocity`` and ``pressure``.
 
     for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
@@ -302,8 +302,9 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
                 rhs[c] -= mean
         for c in range(n):
             phi[c] = 0.0
-        iterations, _ = bicgstab(rhs, phi, tolerance, max_inner, kind, level_offset, neighbour, weight, diagonal,
-                                 parent, colour, inverse, x_all, rhs_all, res_all, sweeps, work)
+        # zero start; only the iteration count is used, so the final true residual is skipped
+        iterations, _ = bicgstab(rhs, phi, tolerance, max_inner, kind, level_offset, level_dims, two_colour,
+                                 neighbour, weight, diagonal, parent, inverse, x_all, rhs_all, sweeps, work, False)
         if singular:
             remove_mean(phi, n)
         for i in range(nx):

@@ -51,7 +51,10 @@ class Hierarchy:
     level_shape : list of (int, int)
     neighbour, slot_kind : (4, Ntot) int64
     parent : (Ntot,) int64 — coarse global index of each cell (−1 on the coarsest level)
-    colour : (Ntot,) int8 — red (0) / black (1)
+    level_dims : (levels, 2) int64 — (n0, n1) of every level (cell (i, j) at offset + i·n1 + j)
+    colour : (Ntot,) int8 — red (0) / black (1), (i + j) mod 2
+    two_colour : (levels,) bool — every coupling of the level joins a red and a black cell (false
+        when a periodic axis has an odd count)
     factor, boundary_factor : (4, Ntot) float64 — coarsening factors
     weight, boundary_weight : (4, Ntot) float64 — W and B (rewritten every coefficient update)
     diagonal : (Ntot,) float64
@@ -61,10 +64,12 @@ class Hierarchy:
 
     level_offset: np.ndarray
     level_shape: list
+    level_dims: np.ndarray
     neighbour: np.ndarray
     slot_kind: np.ndarray
     parent: np.ndarray
     colour: np.ndarray
+    two_colour: np.ndarray
     factor: np.ndarray
     boundary_factor: np.ndarray
     weight: np.ndarray
@@ -176,15 +181,24 @@ def build_hierarchy(nx: int, ny: int, spacing, codes: np.ndarray, multigrid: boo
                 factor[k, a:b] = np.where(coupled, d_fine / d_coarse, 0.0)
                 dirichlet = slot_kind[k, a:b] == OUTFLOW
                 boundary_factor[k, a:b] = np.where(dirichlet, wf[fine_index[axis]] / wc[coarse_index[axis]], 0.0)
+    two_colour = np.ones(len(shapes), dtype=np.bool_)
+    for level in range(len(shapes)):
+        a, b = level_offset[level], level_offset[level + 1]
+        own = np.arange(a, b)
+        nb = neighbour[:, a:b]
+        joined = (slot_kind[:, a:b] == COUPLED) & (nb != own)
+        two_colour[level] = not np.any(joined & (colour[nb] == colour[own]))
     n_coarse = counts[-1]
     singular = not bool(np.any(codes == OUTFLOW))
     return Hierarchy(
         level_offset=level_offset,
         level_shape=shapes,
+        level_dims=np.array(shapes, dtype=np.int64).reshape(len(shapes), 2),
         neighbour=neighbour,
         slot_kind=slot_kind,
         parent=parent,
         colour=colour,
+        two_colour=two_colour,
         factor=factor,
         boundary_factor=boundary_factor,
         weight=np.zeros((4, total)),

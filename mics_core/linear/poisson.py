@@ -82,7 +82,6 @@ class PoissonSolver:
         self.work = np.zeros((lk.WORK_ROWS, n))
         self.level_solution = np.zeros(total)
         self.level_rhs = np.zeros(total)
-        self.level_residual = np.zeros(total)
         self.rhs = np.zeros(n)
         self.solution = np.zeros(n)
 
@@ -103,7 +102,7 @@ class PoissonSolver:
         h = self.hierarchy
         x = np.ascontiguousarray(phi, dtype=np.float64).ravel()
         out = np.zeros(self.hierarchy.total_cells)
-        lk.apply_operator(x, out, 0, self.grid.cells, h.neighbour, h.weight, h.diagonal)
+        lk.apply_operator(x, out, 0, self.grid.nx, self.grid.ny, h.neighbour, h.weight, h.diagonal)
         return -out[: self.grid.cells].reshape(self.grid.shape) / self.grid.cell_volume
 
     def solve(self, rhs: np.ndarray, solution: np.ndarray | None = None, tolerance: float = 1e-8,
@@ -134,10 +133,9 @@ class PoissonSolver:
         x = self.solution
         x[:] = 0.0 if solution is None else np.asarray(solution, dtype=np.float64).ravel()
         h = self.hierarchy
-        iterations, relative = lk.bicgstab(b, x, tolerance, max_iterations, self.kind, h.level_offset, h.neighbour,
-                                           h.weight, h.diagonal, h.parent, h.colour, h.inverse,
-                                           self.level_solution, self.level_rhs, self.level_residual,
-                                           self.sweeps, self.work)
+        iterations, relative = lk.bicgstab(b, x, tolerance, max_iterations, self.kind, h.level_offset, h.level_dims,
+                                           h.two_colour, h.neighbour, h.weight, h.diagonal, h.parent, h.inverse,
+                                           self.level_solution, self.level_rhs, self.sweeps, self.work, True)
         if self.singular:
             lk.remove_mean(x, n)
         phi = x.reshape(self.grid.shape)
