@@ -1,0 +1,227 @@
+"""``mics-study`` — command-line front end of the study service (typer).
+
+This module only parses arguments, calls :mod:`mics_study` functions and sets exit codes:
+
+* 0 — success; 1 — at least one case failed (or is still running elsewhere, or the tables could not
+  be built); 2 — invalid specification or usage (every problem on one line: ``file: key.path: reason``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from . import runner, spec as spec_module
+
+app = typer.Typer(
+    name="mics-study",
+    help="Parameter studies of incipient bed-particle motion with the MICS solver.\n\n"
+         "Example: mics-study run studies/quick.yaml && mics-study report runs/quick",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+SPEC_ERROR = 2
+CASE_FAILED = 1
+
+
+def _echo_error(line: str) -> None:
+    typer.echo(line, err=True)
+
+
+def _load(path: Path) -> spec_module.LoadedStudy:
+    try:
+        loaded = spec_module.load_study(path)
+    except spec_module.SpecError as error:
+        for line in error.lines:
+            _echo_error(line)
+        raise typer.Exit(SPEC_ERROR) from None
+    for line in loaded.warnings:
+        _echo_error(f"warning: {line}")
+    return loaded
+
+
+def _solvers(values: Optional[list[str]]) -> dict[str, str]:
+    solvers = {}
+    for value in values or []:
+        case_type, separator, reference = value.partition("=")
+        if not separator:
+            _echo_error(f"--solver: expected CASE_TYPE=module:function, got {value!r}")
+            raise typer.Exit(SPEC_ERROR)
+        solvers[case_type] = reference
+    return solvers
+
+
+@app.command()
+def run(
+    spec: Path = typer.Argument(..., help="Study YAML."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Study directory (default: output.directory or runs/<study name>)."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", min=1, help="Cases run at once (default: execution.jobs, 2)."),
+    backend: Optional[str] = typer.Option(None, "--backend", help="loky (default) or dask."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (default: a local cluster on 127.0.0.1)."),
+    retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed cases again."),
+    solver: Optional[list[str]] = typer.Option(None, "--solver", hidden=True, help="Override a solver: CASE_TYPE=module:function or file.py:function."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+) -> None:
+    """Run (or resume) a study: every case not yet done, in parallel.
+
+    Example: mics-study run studies/threshold.yaml --jobs 2
+    """
+    loaded = _load(spec)
+    if backend is not None and backend not in ("loky", "dask"):
+        _echo_error(f"--backend: unknown backend {backend!r}; choose 'loky' or 'dask'")
+        raise typer.Exit(SPEC_ERROR)
+    try:
+        report = runner.run_study(loaded.spec, directory=out, source=str(spec), jobs=jobs, backend=backend, scheduler=scheduler,
+                                  retry_failed=retry_failed, solvers=_solvers(solver), show_progress=progress)
+    except runner.BackendUnavailable as error:
+        _echo_error(f"error: {error}")
+        raise typer.Exit(SPEC_ERROR) from None
+    if report.nothing_new:
+        typer.echo(f"{report.name}: all {report.total} cases already finished ({report.already_done} done, "
+                   f"{len(report.failures)} failed); nothing new to run. Directory: {report.directory}")
+    else:
+        typer.echo(f"{report.name}: ran {report.ran} cases in {report.elapsed_seconds:.1f} s ({report.succeeded} done, "
+                   f"{report.ran - report.succeeded} failed); {report.already_done} were already done. Directory: {report.directory}")
+    for line in report.search_lines:
+        typer.echo(f"threshold search: {line}")
+    if report.busy:
+        typer.echo(f"{len(report.busy)} cases are being run by another process: {', '.join(report.busy)}")
+    if report.failures:
+        typer.echo(f"{len(report.failures)} failed cases:")
+        for failure in report.failures:
+            parameters = ", ".join(f"{k}={v}" for k, v in failure.parameters.items())
+            typer.echo(f"  {failure.case_id} [{failure.kind}] ({parameters}): {failure.message}")
+        if not retry_failed:
+            typer.echo("  (run again with --retry-failed to retry them; details in <dir>/cases/<id>/status.json and run.log)")
+    if report.tables_error:
+        _echo_error(f"error: the tables could not be built: {report.tables_error}")
+    raise typer.Exit(report.exit_code)
+
+
+@app.command()
+def validate(
+    spec: Path = typer.Argument(..., help="Study YAML (or, with --case, a standalone case YAML)."),
+    case: bool = typer.Option(False, "--case", help="SPEC is a standalone case, not a study."),
+) -> None:
+    """Check a study (or case) without running anything; exit code 2 if invalid.
+
+    Example: mics-study validate studies/threshold.yaml
+    """
+    if case:
+        try:
+            model = spec_module.load_case_spec(spec)
+        except spec_module.SpecError as error:
+            for line in error.lines:
+                _echo_error(line)
+            raise typer.Exit(SPEC_ERROR) from None
+        for line in spec_module.case_warnings(model, str(spec)):
+            _echo_error(f"warning: {line}")
+        from .sweep import case_identifier
+
+        typer.echo(f"{spec}: valid case {case_identifier(model)}")
+        return
+    loaded = _load(spec)
+    from .sweep import expand_study
+
+    if loaded.spec.study_type == "threshold_search":
+        from .sweep import combine_axes
+
+        typer.echo(f"{spec}: valid threshold search '{loaded.spec.name}' over {len(combine_axes(loaded.spec.sweep))} groups")
+    else:
+        typer.echo(f"{spec}: valid study '{loaded.spec.name}' with {len(expand_study(loaded.spec))} cases")
+
+
+@app.command()
+def plan(
+    spec: Path = typer.Argument(..., help="Study YAML."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Study directory to compare with (default: runs/<study name>)."),
+) -> None:
+    """List the cases of a study: which are done, which will run.
+
+    Example: mics-study plan studies/threshold.yaml
+    """
+    loaded = _load(spec)
+    rows = runner.plan_study(loaded.spec, out)
+    for row in rows:
+        parameters = ", ".join(f"{k}={v}" for k, v in row["parameters"].items()) or "base case"
+        typer.echo(f"{row['case_id']}  {row['state']:<8} {parameters}")
+    done = sum(row["state"] == "done" for row in rows)
+    failed = sum(row["state"] == "failed" for row in rows)
+    note = " (threshold search: further midpoints depend on these results)" if loaded.spec.study_type == "threshold_search" else ""
+    typer.echo(f"{len(rows)} cases: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
+
+
+@app.command()
+def status(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
+    """Progress of a study directory: counts by state and the failed cases.
+
+    Example: mics-study status runs/threshold
+    """
+    try:
+        summary = runner.study_status(directory)
+    except FileNotFoundError as error:
+        _echo_error(f"error: {error}")
+        raise typer.Exit(SPEC_ERROR) from None
+    counts = summary["counts"]
+    typer.echo(f"{summary['study']}: {summary['total']} cases — " + ", ".join(f"{counts[k]} {k}" for k in ("done", "failed", "running", "pending")))
+    for item in summary["running"]:
+        typer.echo(f"  running {item['case_id']} on {item['host']} (pid {item['pid']}), step {item['step']}/{item['total']}")
+    for item in summary["failures"]:
+        typer.echo(f"  failed {item['case_id']} [{item['kind']}] after {item['attempts']} attempts: {item['message']}")
+    search = summary.get("search")
+    if search:
+        for group in search.get("groups", []):
+            typer.echo(f"  search {json.dumps(group['group'], sort_keys=True)}: {group['status']}, bracket "
+                       f"[{group['lower']:.6g}, {group['upper']:.6g}], {len(group['runs'])} runs")
+    if counts["failed"]:
+        raise typer.Exit(CASE_FAILED)
+
+
+@app.command()
+def tables(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
+    """Rebuild the tables (Parquet + CSV + units) from the case directories.
+
+    Example: mics-study tables runs/threshold
+    """
+    from . import tables as tables_module
+
+    if not (directory / "plan.json").exists():
+        _echo_error(f"error: {directory} is not a study directory (no plan.json)")
+        raise typer.Exit(SPEC_ERROR)
+    written = tables_module.build_tables(directory)
+    for name, paths in written.items():
+        typer.echo(f"{name}: " + ", ".join(str(path) for path in paths))
+
+
+@app.command()
+def report(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
+    """Study-level figures: onset time vs pressure-drop ratio, critical Shields vs the Shields curve, γ statistics.
+
+    Example: mics-study report runs/threshold
+    """
+    from . import report as report_module
+
+    if not (directory / "plan.json").exists():
+        _echo_error(f"error: {directory} is not a study directory (no plan.json)")
+        raise typer.Exit(SPEC_ERROR)
+    for path in report_module.make_report(directory):
+        typer.echo(str(path))
+
+
+@app.command()
+def schema(case: bool = typer.Option(False, "--case", help="Print the schema of a standalone case instead of a study.")) -> None:
+    """Print the JSON schema of a study YAML (or of a case YAML with --case).
+
+    Example: mics-study schema > study.schema.json
+    """
+    document = spec_module.case_json_schema() if case else spec_module.study_json_schema()
+    typer.echo(json.dumps(document, indent=2, ensure_ascii=False))
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,929 @@
+"""Run cases into their directories and fan them out (joblib/loky or dask.distributed).
+
+Layout of a study directory::
+
+    <study>/study.json                 the validated study (as run last)
+    <study>/plan.json                  case ids and swept values of the study (tables are built from it)
+    <study>/cases/<case_id>/case.json      the full canonical case
+                           status.json    pending | running | done | failed, attempts, timings, host, pid, error
+                           run.log        stdout/stderr of every attempt
+                           result.h5      the core's HDF5 output (written by the core)
+                           result.json    events and statistics (fast table building)
+                           time_series.npz the run's time series (one array per TIME_SERIES_UNITS key)
+                           error.json     the last attempt's error (type, message, traceback tail)
+
+Every file this module writes is written atomically (temporary file in the same directory, then
+``os.replace``). A case is *done* when ``result.json`` exists (it is written last, after the time
+series); ``status.json`` is bookkeeping. A ``running`` status left by a killed process is treated as
+not done: on the next ``run`` the case runs again. Two processes never run the same case at once:
+the worker holds an exclusive ``flock`` on ``<case>/.lock`` while it runs the case (released by the
+kernel when the process dies, so a SIGKILL leaves no stale lock).
+
+**Solver lookup.** ``SOLVER_REGISTRY`` maps a case type to an import reference ``module:function``
+(or ``/path/to/file.py:function``), resolved lazily in the process that runs the case; callers can
+override it per run (tests inject a fake solver this way). The solver contract is
+``run(case, output_path=None, progress=None) -> result`` with ``.time_series``, ``.events``,
+``.statistics`` and ``.output_path``; it raises ``SimulationDiverged`` (a RuntimeError) when a run
+blows up.
+
+**Timeouts [choice].** With ``isolation: subprocess`` (default) each attempt runs in its own Python
+process (``python -m mics_study.runner``), started by the worker; the worker waits at most
+``timeout`` seconds, then kills the process group. This works whatever the solver is doing (even
+inside a numba kernel) and also isolates crashes. The child also exits if its parent worker dies (a
+watchdog thread). With ``isolation: inline`` the case runs in the worker and the timeout is checked
+at every progress callback of the solver (cooperative, cheaper start-up, for debugging).
+
+**Dask [choice].** ``backend: dask`` submits the same per-case task to dask.distributed: to the
+scheduler at ``scheduler`` (its workers must see the study directory on a shared file system and have
+mics installed) or, by default, to a local cluster started with ``processes=True`` on 127.0.0.1 with
+no dashboard. dask is imported only then; without the ``[dask]`` extra the run stops with a clear error.
+
+**Retries.** ``retries`` extra attempts are made after a timeout or a crash of the case process.
+A solver exception (e.g. divergence) is deterministic and is not retried; ``--retry-failed`` runs
+failed cases again on a later ``run``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime as _datetime
+import importlib
+import importlib.util
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Mapping
+
+SOLVER_REGISTRY: dict[str, str] = {
+    "incipient_motion": "mics_core.cases.incipient_motion:run",
+    "fixed_cylinder": "mics_core.cases.fixed_cylinder:run",  # not yet in the core
+}
+"""Case type → import reference of the single-run function (resolved lazily)."""
+
+FAILURE_KINDS = ("diverged", "settling_failed", "error", "timeout", "crashed")
+RETRIABLE_KINDS = ("timeout", "crashed")
+TRACEBACK_TAIL_LINES = 25
+PROGRESS_WRITE_INTERVAL = 2.0  # s between progress.json updates of a running case
+
+CASES_DIRECTORY = "cases"
+
+
+# ----------------------------------------------------------------------------------------------
+# Files
+# ----------------------------------------------------------------------------------------------
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same directory and os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN/inf → None, numpy scalars → Python numbers, recursively."""
+    if isinstance(value, dict):
+        return {str(key): _json_safe(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(item) for item in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        with contextlib.suppress(Exception):
+            value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def atomic_write_json(path: Path, document: Any) -> None:
+    text = json.dumps(_json_safe(document), indent=2, sort_keys=True, allow_nan=False)
+    atomic_write_bytes(path, (text + "\n").encode("utf-8"))
+
+
+def read_json(path: Path) -> Any:
+    """The JSON document at ``path``; None if it is missing or unreadable (a torn write)."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def now_iso() -> str:
+    return _datetime.datetime.now(_datetime.timezone.utc).isoformat(timespec="milliseconds")
+
+
+@dataclass(frozen=True)
+class CaseFiles:
+    """Paths of one case directory."""
+
+    directory: Path
+
+    @property
+    def case(self) -> Path:
+        return self.directory / "case.json"
+
+    @property
+    def status(self) -> Path:
+        return self.directory / "status.json"
+
+    @property
+    def log(self) -> Path:
+        return self.directory / "run.log"
+
+    @property
+    def result(self) -> Path:
+        return self.directory / "result.json"
+
+    @property
+    def hdf5(self) -> Path:
+        return self.directory / "result.h5"
+
+    @property
+    def time_series(self) -> Path:
+        return self.directory / "time_series.npz"
+
+    @property
+    def error(self) -> Path:
+        return self.directory / "error.json"
+
+    @property
+    def progress(self) -> Path:
+        return self.directory / "progress.json"
+
+    @property
+    def lock(self) -> Path:
+        return self.directory / ".lock"
+
+
+def case_directory(study_directory: Path, case_id: str) -> Path:
+    return Path(study_directory) / CASES_DIRECTORY / case_id
+
+
+def case_state(directory: Path) -> str:
+    """'done', 'failed', 'pending' (never ran or interrupted) or 'running' (locked by a live process)."""
+    files = CaseFiles(Path(directory))
+    result = read_json(files.result)
+    if isinstance(result, dict) and "events" in result:
+        return "done"
+    if _is_locked(files.lock):
+        return "running"
+    status = read_json(files.status) or {}
+    if status.get("state") == "failed":
+        return "failed"
+    return "pending"
+
+
+# ----------------------------------------------------------------------------------------------
+# Locking
+# ----------------------------------------------------------------------------------------------
+
+try:  # POSIX
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: no cross-process lock, documented limitation
+    fcntl = None  # type: ignore[assignment]
+
+
+@contextlib.contextmanager
+def case_lock(path: Path) -> Iterator[bool]:
+    """Try to take the case's exclusive lock; yields True if taken, False if another process holds it."""
+    if fcntl is None:  # pragma: no cover
+        yield True
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(descriptor, fcntl.LOCK_UN)
+    finally:
+        os.close(descriptor)
+
+
+def _is_locked(path: Path) -> bool:
+    if fcntl is None or not path.exists():  # pragma: no cover
+        return False
+    descriptor = os.open(path, os.O_RDWR)
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    else:
+        fcntl.flock(descriptor, fcntl.LOCK_UN)
+        return False
+    finally:
+        os.close(descriptor)
+
+
+# ----------------------------------------------------------------------------------------------
+# Solver lookup and versions
+# ----------------------------------------------------------------------------------------------
+
+
+def resolve_solver(reference: str) -> Callable[..., Any]:
+    """Import ``module:function`` or ``/path/file.py:function`` and return the function."""
+    target, separator, attribute = reference.rpartition(":")
+    if not separator or not target or not attribute:
+        raise ValueError(f"solver reference {reference!r} must look like 'module:function' or 'file.py:function'")
+    if target.endswith(".py"):
+        path = Path(target).resolve()
+        name = "mics_study_solver_" + str(abs(hash(str(path))))
+        module = sys.modules.get(name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load solver file {path}")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+    else:
+        module = importlib.import_module(target)
+    try:
+        return getattr(module, attribute)
+    except AttributeError:
+        raise ImportError(f"{target} has no function {attribute!r} (solver reference {reference!r}); "
+                          "the core's single-run function may not exist yet") from None
+
+
+def solver_reference(case_type: str, solvers: Mapping[str, str] | None = None) -> str:
+    table = {**SOLVER_REGISTRY, **(solvers or {})}
+    try:
+        return table[case_type]
+    except KeyError:
+        raise ValueError(f"no solver registered for case type {case_type!r}; known: {sorted(table)}") from None
+
+
+_CODE_VERSION: str | None = None
+
+
+def code_version() -> str:
+    """'<package version>+g<commit>' when a git checkout is available (read-only query), else the version."""
+    global _CODE_VERSION
+    if _CODE_VERSION is None:
+        try:
+            from importlib.metadata import version
+
+            package = version("mics")
+        except Exception:  # pragma: no cover
+            import mics_core
+
+            package = getattr(mics_core, "__version__", "unknown")
+        commit = ""
+        with contextlib.suppress(Exception):
+            output = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=Path(__file__).resolve().parent,
+                                    capture_output=True, text=True, timeout=5)
+            if output.returncode == 0:
+                commit = output.stdout.strip()
+        _CODE_VERSION = f"{package}+g{commit}" if commit else package
+    return _CODE_VERSION
+
+
+def library_versions() -> dict[str, str]:
+    versions = {"python": sys.version.split()[0]}
+    for name in ("numpy", "numba", "scipy", "h5py", "mics_core"):
+        module = sys.modules.get(name)
+        if module is None:
+            with contextlib.suppress(Exception):
+                module = importlib.import_module(name)
+        if module is not None:
+            versions[name] = str(getattr(module, "__version__", "unknown"))
+    return versions
+
+
+# ----------------------------------------------------------------------------------------------
+# Executing one case (in the case process, or inline)
+# ----------------------------------------------------------------------------------------------
+
+
+class CaseTimeout(RuntimeError):
+    """The case exceeded its wall-clock limit (raised from the progress callback, inline mode)."""
+
+
+def classify_exception(error: BaseException) -> str:
+    if isinstance(error, CaseTimeout):
+        return "timeout"
+    names = {cls.__name__ for cls in type(error).__mro__}
+    if "SettlingFailed" in names:
+        return "settling_failed"
+    if "SimulationDiverged" in names:
+        return "diverged"
+    return "error"
+
+
+def error_document(error: BaseException) -> dict[str, Any]:
+    lines = traceback.format_exception(type(error), error, error.__traceback__)
+    tail = "".join(lines).splitlines()[-TRACEBACK_TAIL_LINES:]
+    return {"kind": classify_exception(error), "type": type(error).__name__, "message": str(error), "traceback_tail": "\n".join(tail)}
+
+
+def _save_time_series(path: Path, series: Mapping[str, Any]) -> None:
+    import io
+
+    import numpy as np
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **{str(key): np.asarray(value) for key, value in series.items()})
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def load_time_series(path: Path) -> dict[str, Any]:
+    import numpy as np
+
+    with np.load(path, allow_pickle=False) as data:
+        return {key: data[key] for key in data.files}
+
+
+def execute_case(directory: Path, reference: str, deadline: float | None = None) -> dict[str, Any]:
+    """Run the solver for the case in ``directory`` and write time_series.npz, then result.json.
+
+    ``deadline`` (time.monotonic() value) is checked at every progress callback. Raises whatever the
+    solver raises.
+    """
+    from .sweep import planned_from_document
+
+    files = CaseFiles(Path(directory))
+    document = read_json(files.case)
+    if not isinstance(document, dict):
+        raise RuntimeError(f"{files.case} is missing or unreadable")
+    planned = planned_from_document(document)
+    core_case = planned.case.to_core()
+    solver = resolve_solver(reference)
+    last_write = [0.0]
+    started = time.monotonic()
+
+    def progress(*arguments: Any) -> None:
+        """Accepts ``progress(step, total)`` and the core's ``progress(phase, step, total)``."""
+        step, total = arguments[-2], arguments[-1]
+        phase = arguments[0] if len(arguments) > 2 else None
+        now = time.monotonic()
+        if deadline is not None and now > deadline:
+            raise CaseTimeout(f"case exceeded its time limit at step {step} of {total}")
+        if now - last_write[0] >= PROGRESS_WRITE_INTERVAL:
+            last_write[0] = now
+            with contextlib.suppress(OSError):
+                atomic_write_json(files.progress, {"phase": phase, "step": int(step), "total": int(total), "elapsed_seconds": now - started})
+
+    version, versions = code_version(), library_versions()  # before the solver: keeps the persist window short
+    result = solver(core_case, output_path=files.hdf5, progress=progress)
+    elapsed = time.monotonic() - started
+    series = dict(getattr(result, "time_series", {}) or {})
+    _save_time_series(files.time_series, series)
+    steps = int(len(next(iter(series.values())))) if series else 0
+    output_path = getattr(result, "output_path", None)
+    document = {
+        "case_id": planned.case_id,
+        "case_type": planned.case_type,
+        "events": dict(getattr(result, "events", {}) or {}),
+        "statistics": dict(getattr(result, "statistics", {}) or {}),
+        "output_path": Path(output_path).name if output_path else None,
+        "time_series_file": files.time_series.name,
+        "steps": steps,
+        "elapsed_seconds": elapsed,
+        "solver": reference,
+        "code_version": version,
+        "library_versions": versions,
+        "finished": now_iso(),
+    }
+    atomic_write_json(files.result, document)
+    return document
+
+
+def _parent_watchdog(interval: float = 0.5) -> None:
+    """Exit the case process if the worker that started it dies (e.g. SIGKILL of the study)."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent:
+                os._exit(70)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _case_process_main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mics_study.runner", description="Run one case directory (internal).")
+    parser.add_argument("directory", type=Path)
+    parser.add_argument("--solver", required=True)
+    arguments = parser.parse_args(argv)
+    _parent_watchdog()
+    files = CaseFiles(arguments.directory)
+    print(f"[{now_iso()}] case {files.directory.name}: solver {arguments.solver}, pid {os.getpid()}", flush=True)
+    try:
+        document = execute_case(files.directory, arguments.solver)
+    except BaseException as error:  # noqa: BLE001 - every failure is recorded
+        details = error_document(error)
+        with contextlib.suppress(Exception):
+            atomic_write_json(files.error, details)
+        print(details["traceback_tail"], file=sys.stderr, flush=True)
+        return 3
+    print(f"[{now_iso()}] done in {document['elapsed_seconds']:.3f} s, {document['steps']} steps", flush=True)
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# One case, with status bookkeeping (runs in a worker)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CaseOutcome:
+    """What a worker reports back for one case."""
+
+    case_id: str
+    state: str  # done | failed | running (held by another process) | skipped (already done)
+    attempts: int = 0
+    elapsed_seconds: float = 0.0
+    error_kind: str | None = None
+    error_message: str | None = None
+
+
+def _log(files: CaseFiles, text: str) -> None:
+    with open(files.log, "a", encoding="utf-8") as stream:
+        stream.write(f"[{now_iso()}] {text}\n")
+
+
+def _tail(path: Path, lines: int = TRACEBACK_TAIL_LINES) -> str:
+    try:
+        return "\n".join(path.read_text(encoding="utf-8", errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def _attempt_subprocess(files: CaseFiles, reference: str, timeout: float | None, status: dict) -> dict | None:
+    """One attempt in a child process; returns an error document or None on success."""
+    package_root = str(Path(__file__).resolve().parent.parent)
+    environment = dict(os.environ)
+    environment["PYTHONPATH"] = package_root + (os.pathsep + environment["PYTHONPATH"] if environment.get("PYTHONPATH") else "")
+    with contextlib.suppress(FileNotFoundError):
+        files.error.unlink()
+    with open(files.log, "ab") as log:
+        process = subprocess.Popen([sys.executable, "-m", "mics_study.runner", str(files.directory), "--solver", reference],
+                                   stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                   start_new_session=True, env=environment)
+        status["case_pid"] = process.pid
+        atomic_write_json(files.status, status)
+        try:
+            code = process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+            return {"kind": "timeout", "type": "CaseTimeout", "message": f"case exceeded its time limit of {timeout:g} s (process killed)",
+                    "traceback_tail": _tail(files.log)}
+    if code == 0 and isinstance(read_json(files.result), dict):
+        return None
+    details = read_json(files.error)
+    if isinstance(details, dict):
+        return details
+    reason = f"killed by signal {-code}" if code < 0 else f"exit code {code}"
+    return {"kind": "crashed", "type": "ProcessError", "message": f"case process ended without a result ({reason})", "traceback_tail": _tail(files.log)}
+
+
+def _attempt_inline(files: CaseFiles, reference: str, timeout: float | None) -> dict | None:
+    deadline = time.monotonic() + timeout if timeout else None
+    try:
+        execute_case(files.directory, reference, deadline)
+    except Exception as error:  # noqa: BLE001
+        details = error_document(error)
+        atomic_write_json(files.error, details)
+        return details
+    return None
+
+
+def run_case_task(directory: str, reference: str, timeout: float | None = None, retries: int = 0,
+                  isolation: str = "subprocess") -> CaseOutcome:
+    """Run one case directory to completion (done or failed), updating status.json. Never raises."""
+    files = CaseFiles(Path(directory))
+    case_id = files.directory.name
+    try:
+        with case_lock(files.lock) as acquired:
+            if not acquired:
+                return CaseOutcome(case_id, "running", error_message="another process is running this case")
+            if case_state(files.directory) == "done":
+                return CaseOutcome(case_id, "skipped")
+            status = read_json(files.status) or {}
+            attempts = int(status.get("attempts", 0))
+            history = list(status.get("history", []))
+            started_all = time.monotonic()
+            details: dict | None = None
+            for attempt in range(retries + 1):
+                attempts += 1
+                started = now_iso()
+                clock = time.monotonic()
+                status = {"case_id": case_id, "state": "running", "attempts": attempts, "started": started, "finished": None,
+                          "host": socket.gethostname(), "pid": os.getpid(), "isolation": isolation, "error": None, "history": history}
+                atomic_write_json(files.status, status)
+                _log(files, f"attempt {attempts} started ({isolation}, timeout {timeout} s)")
+                if isolation == "inline":
+                    details = _attempt_inline(files, reference, timeout)
+                else:
+                    details = _attempt_subprocess(files, reference, timeout, status)
+                elapsed = time.monotonic() - clock
+                history.append({"attempt": attempts, "started": started, "elapsed_seconds": elapsed,
+                                "outcome": "done" if details is None else details.get("kind", "error")})
+                status.update({"finished": now_iso(), "elapsed_seconds": elapsed, "history": history})
+                if details is None:
+                    status["state"] = "done"
+                    atomic_write_json(files.status, status)
+                    _log(files, f"attempt {attempts} done in {elapsed:.3f} s")
+                    return CaseOutcome(case_id, "done", attempts, time.monotonic() - started_all)
+                status["state"] = "failed"
+                status["error"] = details
+                atomic_write_json(files.status, status)
+                _log(files, f"attempt {attempts} failed ({details.get('kind')}): {details.get('message')}")
+                if details.get("kind") not in RETRIABLE_KINDS:
+                    break
+            assert details is not None
+            return CaseOutcome(case_id, "failed", attempts, time.monotonic() - started_all, details.get("kind"), details.get("message"))
+    except Exception as error:  # noqa: BLE001 - a bookkeeping failure must not stop the study
+        return CaseOutcome(case_id, "failed", 0, 0.0, "error", f"runner error: {type(error).__name__}: {error}")
+
+
+# ----------------------------------------------------------------------------------------------
+# Fan-out
+# ----------------------------------------------------------------------------------------------
+
+
+class BackendUnavailable(RuntimeError):
+    """The requested execution backend cannot be used (e.g. the [dask] extra is missing)."""
+
+
+Task = tuple[str, str, "float | None", int, str]
+
+
+def _dispatch_loky(tasks: list[Task], jobs: int) -> Iterator[CaseOutcome]:
+    if jobs <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield run_case_task(*task)
+        return
+    from joblib import Parallel, delayed
+
+    parallel = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky", return_as="generator_unordered")
+    yield from parallel(delayed(run_case_task)(*task) for task in tasks)
+
+
+def _dispatch_dask(tasks: list[Task], jobs: int, scheduler: str | None) -> Iterator[CaseOutcome]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as error:
+        raise BackendUnavailable(
+            "the dask backend needs dask.distributed, which is not installed: pip install 'mics[dask]' "
+            f"(import error: {error})") from None
+    cluster = None
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout="30s")
+        else:  # loopback only, no dashboard
+            cluster = LocalCluster(n_workers=max(1, min(jobs, len(tasks))), threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None, protocol="tcp")
+            client = Client(cluster)
+    except Exception as error:  # noqa: BLE001
+        if cluster is not None:
+            cluster.close()
+        where = f"the dask scheduler at {scheduler}" if scheduler else "a local dask cluster"
+        raise BackendUnavailable(f"could not connect to {where}: {type(error).__name__}: {error}") from None
+    try:
+        futures = [client.submit(run_case_task, *task, key=f"mics-case-{Path(task[0]).name}-{time.time_ns()}", pure=False)
+                   for task in tasks]
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as error:  # noqa: BLE001 - a lost worker etc.
+                yield CaseOutcome(Path(tasks[futures.index(future)][0]).name, "failed", 0, 0.0, "crashed",
+                                  f"dask task failed: {type(error).__name__}: {error}")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+@dataclass
+class RunReport:
+    """Outcome of running a list of cases."""
+
+    total: int
+    already_done: list[str] = field(default_factory=list)
+    ran: list[CaseOutcome] = field(default_factory=list)
+    skipped_failed: list[str] = field(default_factory=list)
+    busy: list[str] = field(default_factory=list)
+    elapsed_seconds: float = 0.0
+
+    @property
+    def failures(self) -> list[CaseOutcome]:
+        return [outcome for outcome in self.ran if outcome.state == "failed"]
+
+    @property
+    def nothing_to_run(self) -> bool:
+        return not self.ran and not self.busy
+
+
+def prepare_case(study_directory: Path, planned) -> Path:
+    """Create the case directory with case.json (and a pending status) if missing; returns it."""
+    directory = case_directory(study_directory, planned.case_id)
+    files = CaseFiles(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    if not isinstance(read_json(files.case), dict):
+        atomic_write_json(files.case, planned.document())
+    if read_json(files.status) is None:
+        atomic_write_json(files.status, {"case_id": planned.case_id, "state": "pending", "attempts": 0, "history": []})
+    return directory
+
+
+def run_cases(study_directory: Path, planned_cases: Iterable, *, jobs: int = 2, backend: str = "loky",
+              scheduler: str | None = None, timeout: float | None = None, retries: int = 0,
+              isolation: str = "subprocess", retry_failed: bool = False, solvers: Mapping[str, str] | None = None,
+              show_progress: bool = False, description: str = "cases") -> RunReport:
+    """Run every case that is not done yet (failed ones too with ``retry_failed``)."""
+    clock = time.monotonic()
+    planned_cases = list(planned_cases)
+    report = RunReport(total=len(planned_cases))
+    tasks: list[Task] = []
+    for planned in planned_cases:
+        directory = prepare_case(Path(study_directory), planned)
+        state = case_state(directory)
+        if state == "done":
+            report.already_done.append(planned.case_id)
+            if (read_json(CaseFiles(directory).status) or {}).get("state") != "done":
+                _mark_recovered(CaseFiles(directory))
+        elif state == "failed" and not retry_failed:
+            report.skipped_failed.append(planned.case_id)
+        elif state == "running":
+            report.busy.append(planned.case_id)
+        else:
+            tasks.append((str(directory), solver_reference(planned.case_type, solvers), timeout, retries, isolation))
+    if tasks:
+        if backend == "dask":
+            outcomes = _dispatch_dask(tasks, jobs, scheduler)
+        elif backend == "loky":
+            outcomes = _dispatch_loky(tasks, jobs)
+        else:
+            raise BackendUnavailable(f"unknown backend {backend!r}; choose 'loky' or 'dask'")
+        with _progress_bar(len(tasks), description, show_progress) as advance:
+            for outcome in outcomes:
+                if outcome.state == "running":
+                    report.busy.append(outcome.case_id)
+                elif outcome.state == "skipped":
+                    report.already_done.append(outcome.case_id)
+                else:
+                    report.ran.append(outcome)
+                advance(outcome)
+    report.elapsed_seconds = time.monotonic() - clock
+    return report
+
+
+def _mark_recovered(files: CaseFiles) -> None:
+    """result.json exists but the status was not updated (killed in between): record it as done."""
+    status = read_json(files.status) or {}
+    status.update({"state": "done", "error": None, "recovered": True})
+    atomic_write_json(files.status, status)
+
+
+@contextlib.contextmanager
+def _progress_bar(total: int, description: str, enabled: bool) -> Iterator[Callable[[CaseOutcome], None]]:
+    if not enabled:
+        yield lambda outcome: None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    console = Console(stderr=True)
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[failed]} failed"),
+               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as progress:
+        task = progress.add_task(description, total=total, failed=0)
+        failed = [0]
+
+        def advance(outcome: CaseOutcome) -> None:
+            if outcome.state == "failed":
+                failed[0] += 1
+            progress.update(task, advance=1, failed=failed[0])
+
+        yield advance
+
+
+def read_case_record(directory: Path) -> dict[str, Any] | None:
+    """case.json + status.json + result.json of one case directory (for tables and status)."""
+    files = CaseFiles(Path(directory))
+    document = read_json(files.case)
+    if not isinstance(document, dict):
+        return None
+    status = read_json(files.status) or {}
+    result = read_json(files.result)
+    state = case_state(files.directory)
+    return {"case_id": files.directory.name, "case_type": document.get("case_type"), "case": document.get("case", {}),
+            "parameters": document.get("parameters", {}), "state": state, "status": status,
+            "result": result if isinstance(result, dict) else None,
+            "time_series_path": str(files.time_series) if files.time_series.exists() else None}
+
+
+
+# ----------------------------------------------------------------------------------------------
+# Whole studies
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class CaseFailure:
+    case_id: str
+    kind: str | None
+    message: str | None
+    parameters: dict[str, Any]
+
+
+@dataclass
+class StudyRunReport:
+    """What ``run_study`` did: counts, failures, tables written and (threshold search) bracket lines."""
+
+    name: str
+    directory: Path
+    total: int = 0
+    already_done: int = 0
+    ran: int = 0
+    succeeded: int = 0
+    busy: list[str] = field(default_factory=list)
+    failures: list[CaseFailure] = field(default_factory=list)
+    retried_none: list[str] = field(default_factory=list)
+    elapsed_seconds: float = 0.0
+    tables: dict[str, list[Path]] = field(default_factory=dict)
+    tables_error: str | None = None
+    search_lines: list[str] = field(default_factory=list)
+
+    @property
+    def nothing_new(self) -> bool:
+        return self.ran == 0 and not self.busy
+
+    @property
+    def exit_code(self) -> int:
+        return 1 if (self.failures or self.busy or self.tables_error) else 0
+
+
+def _study_document(spec, source: str | None) -> dict[str, Any]:
+    return {**spec.model_dump(mode="json"), "source": source, "written": now_iso()}
+
+
+def _write_plan(directory: Path, spec, planned: list, swept: list[str]) -> None:
+    atomic_write_json(directory / "plan.json", {
+        "study": spec.name, "study_type": spec.study_type, "case_type": spec.case_type, "swept": swept,
+        "cases": [{"case_id": case.case_id, "parameters": case.parameters} for case in planned]})
+
+
+def _execution(spec, jobs: int | None, backend: str | None, scheduler: str | None) -> dict[str, Any]:
+    execution = spec.execution
+    return {"jobs": jobs or execution.jobs, "backend": backend or execution.backend,
+            "scheduler": scheduler if scheduler is not None else execution.scheduler,
+            "timeout": execution.timeout, "retries": execution.retries, "isolation": execution.isolation}
+
+
+def run_study(spec, *, directory: Path | None = None, source: str | None = None, jobs: int | None = None,
+              backend: str | None = None, scheduler: str | None = None, retry_failed: bool = False,
+              solvers: Mapping[str, str] | None = None, show_progress: bool = False) -> StudyRunReport:
+    """Run (or resume) a validated study into its directory and rebuild its tables.
+
+    Finished cases are never recomputed; failed ones only with ``retry_failed``.
+    """
+    from . import tables as tables_module
+    from . import threshold as threshold_module
+    from .sweep import expand_study, swept_paths
+
+    directory = Path(directory) if directory is not None else spec.output_directory()
+    directory.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(directory / "study.json", _study_document(spec, source))
+    settings = _execution(spec, jobs, backend, scheduler)
+    report = StudyRunReport(spec.name, directory)
+    clock = time.monotonic()
+    all_cases: dict[str, Any] = {}
+
+    def execute(planned: list, label: str) -> RunReport:
+        for case in planned:
+            all_cases.setdefault(case.case_id, case)
+        result = run_cases(directory, planned, retry_failed=retry_failed, solvers=solvers, show_progress=show_progress,
+                           description=label, **settings)
+        report.total = len(all_cases)
+        report.already_done += len(result.already_done)
+        report.ran += len(result.ran)
+        report.succeeded += sum(outcome.state == "done" for outcome in result.ran)
+        report.busy += result.busy
+        return result
+
+    if spec.study_type == "threshold_search":
+        swept = swept_paths(spec) + ["pressure_drop_ratio"]
+
+        def execute_round(planned: list) -> dict[str, tuple[str, Any]]:
+            _write_plan(directory, spec, list({**all_cases, **{c.case_id: c for c in planned}}.values()), swept)
+            execute(planned, f"{spec.name} (bisection)")
+            return {case.case_id: (case_state(case_directory(directory, case.case_id)),
+                                   read_json(CaseFiles(case_directory(directory, case.case_id)).result)) for case in planned}
+
+        def on_round(groups: list, planned: list) -> None:
+            atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
+
+        groups = threshold_module.run_threshold_search(spec, execute_round, on_round)
+        atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
+        report.search_lines = threshold_module.describe(groups)
+        planned_all = list(all_cases.values())
+    else:
+        swept = swept_paths(spec)
+        planned_all = expand_study(spec)
+        _write_plan(directory, spec, planned_all, swept)
+        execute(planned_all, spec.name)
+    _write_plan(directory, spec, planned_all, swept)
+
+    for case in planned_all:
+        files = CaseFiles(case_directory(directory, case.case_id))
+        if case_state(files.directory) == "failed":
+            error = (read_json(files.status) or {}).get("error") or {}
+            report.failures.append(CaseFailure(case.case_id, error.get("kind"), error.get("message"), case.parameters))
+    tables_missing = not (directory / tables_module.TABLES_DIRECTORY / "summary.units.json").exists()
+    if report.ran or tables_missing:
+        try:
+            report.tables = tables_module.build_tables(directory)
+        except Exception as error:  # noqa: BLE001 - reported, the cases are safe
+            report.tables_error = f"{type(error).__name__}: {error}"
+    report.elapsed_seconds = time.monotonic() - clock
+    return report
+
+
+def plan_study(spec, directory: Path | None = None) -> list[dict[str, Any]]:
+    """Cases of a sweep study with their current state in ``directory`` (done | failed | pending | running).
+
+    For a threshold search: the runs recorded so far (the next midpoints depend on their results).
+    """
+    from . import threshold as threshold_module
+    from .sweep import expand_study, make_case
+
+    directory = Path(directory) if directory is not None else spec.output_directory()
+    if spec.study_type == "threshold_search":
+        planned = []
+        document = read_json(threshold_module.search_path(directory)) or {}
+        for group in document.get("groups", []):
+            for run in group.get("runs", []):
+                planned.append(make_case(spec.case, spec.case_type, {**group["group"], "pressure_drop_ratio": run["pressure_drop_ratio"]}))
+        if not planned:
+            for group in threshold_module.initial_groups(spec):
+                for ratio in group.pending_ratios():
+                    planned.append(make_case(spec.case, spec.case_type, {**group.group, "pressure_drop_ratio": ratio}))
+    else:
+        planned = expand_study(spec)
+    rows = []
+    for case in planned:
+        case_dir = case_directory(directory, case.case_id)
+        rows.append({"case_id": case.case_id, "parameters": case.parameters, "state": case_state(case_dir) if case_dir.exists() else "pending"})
+    return rows
+
+
+def study_status(directory: Path) -> dict[str, Any]:
+    """Counts by state and the failed cases of a study directory (from plan.json)."""
+    directory = Path(directory)
+    plan = read_json(directory / "plan.json")
+    if not isinstance(plan, dict):
+        raise FileNotFoundError(f"{directory} is not a study directory (no plan.json)")
+    counts = {"done": 0, "failed": 0, "pending": 0, "running": 0}
+    failures = []
+    running = []
+    for entry in plan.get("cases", []):
+        case_dir = case_directory(directory, entry["case_id"])
+        state = case_state(case_dir) if case_dir.exists() else "pending"
+        counts[state] = counts.get(state, 0) + 1
+        status = read_json(CaseFiles(case_dir).status) or {}
+        if state == "failed":
+            error = status.get("error") or {}
+            failures.append({"case_id": entry["case_id"], "parameters": entry.get("parameters", {}), "kind": error.get("kind"),
+                             "message": error.get("message"), "attempts": status.get("attempts")})
+        elif state == "running":
+            progress = read_json(CaseFiles(case_dir).progress) or {}
+            running.append({"case_id": entry["case_id"], "host": status.get("host"), "pid": status.get("pid"),
+                            "step": progress.get("step"), "total": progress.get("total")})
+    return {"study": plan.get("study"), "study_type": plan.get("study_type"), "total": len(plan.get("cases", [])),
+            "counts": counts, "failures": failures, "running": running,
+            "search": read_json(directory / "search.json")}
+
+if __name__ == "__main__":
+    sys.exit(_case_process_main())

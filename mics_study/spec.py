@@ -1,0 +1,671 @@
+"""Study and case specifications: the only validation boundary of mics (pydantic v2).
+
+A *case* YAML mirrors :class:`mics_core.cases.incipient_motion.IncipientMotionCase` field by field
+(same names, same defaults, enums by their value strings); :meth:`IncipientMotionCaseSpec.to_core`
+hands the core its plain frozen dataclass. A *study* YAML holds a name, a base case, sweep axes
+addressed by dotted path (``pressure_drop_ratio``, ``contact.friction`` …) combined as a full
+product or zipped, execution settings and output settings; ``study_type: threshold_search`` adds a
+bisection of the pressure-drop ratio (see :mod:`mics_study.threshold`).
+
+Physical cross-field checks (each problem reported on one line with file, key path and reason):
+
+* **Courant limit with a fixed time step.** The QSI advection is stable for max|u|Δt/Δx ≤ 1
+  (SPEC §3). The velocity scale is estimated *before* running as the smaller of
+
+  - free acceleration of the fluid by the mean pressure gradient over the whole forcing phase,
+    U_acc = (ΔP/L) T / ρ_f with ΔP = r ρ_s g d, L the domain length [m] and T = forcing_steps·Δt
+    (an upper bound of the bulk velocity: walls and particles only retard the flow), and
+  - the rough-bed equilibrium velocity U_eq = (u_*/κ) ln(11 H/k_s) (Keulegan's depth-averaged log
+    law), u_* = √((ΔP/L) H/ρ_f) from the momentum balance of the channel (free-slip lid), κ = 0.41,
+    k_s = K (the bed-disc diameter), H the domain height [m];
+
+  Co = U Δt/Δx must be ≤ 1. This is an estimate of the bulk flow; the solver itself checks the real
+  max|u|Δt/Δx every step and stops with :class:`SimulationDiverged` if it is exceeded.
+* **Resolution.** At least 4 cells per particle diameter (a disc must cover whole cells); below 8
+  (the paper's value) a warning: the fluid force is then uncertain by more than ~10 % (SPEC §8a).
+* **Contact sub-steps.** With ``contact.substeps`` fixed (and a fixed Δt), each DEM sub-step
+  Δt/substeps must be ≤ t_c/20, t_c = π/√(k_n/m_eff − (η_n/2m_eff)²) the contact duration of the
+  lightest moving disc against a fixed bed disc or wall (m_eff = m = σπd²/4 per metre of span,
+  η_n = 2ζ√(m_eff k_n), ζ = −ln e/√(π² + ln² e); SPEC §6).
+* Geometry: the mobile disc must be heavier than the fluid (s > 1) to settle into its pocket; the
+  bed discs must fit in the domain length; the pocket must lie between two bed discs; the mobile
+  disc must fit under the lid.
+
+YAML is loaded with a safe loader (no object construction from tags) that also rejects duplicate
+keys; unknown keys are errors. Every swept value is validated as if it were in the base case.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from mics_core.cases.incipient_motion import (
+    IncipientMotionCase,
+    OnsetRule,
+    ReferenceVelocity,
+    SettlingSettings,
+)
+from mics_core.parameters import (
+    ContactEnd,
+    ContactParameters,
+    GravityPlacement,
+    Preconditioner,
+    PressureSettings,
+)
+
+SPEC_SCHEMA_VERSION = 1
+"""Version of the case/study schema; part of every case id (see :mod:`mics_study.sweep`)."""
+
+KARMAN = 0.41
+"""von Kármán constant κ used in the equilibrium-velocity estimate of the Courant check."""
+
+_CORE_CASE = IncipientMotionCase()
+_CORE_CONTACT = ContactParameters()
+_CORE_PRESSURE = PressureSettings()
+_CORE_SETTLING = SettlingSettings()
+_CORE_ONSET = OnsetRule()
+
+_MODEL_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# Case models (mirror the core dataclasses field by field)
+# ----------------------------------------------------------------------------------------------
+
+
+class ContactSpec(BaseModel):
+    """DEM contact law (Cundall & Strack 1979, SPEC §6); mirrors ``ContactParameters``."""
+
+    model_config = _MODEL_CONFIG
+
+    normal_stiffness: float = Field(_CORE_CONTACT.normal_stiffness, gt=0, description="Normal spring stiffness k_n [N/m per m of span].")
+    restitution: float = Field(_CORE_CONTACT.restitution, gt=0, le=1, description="Normal restitution coefficient e [1], 0 < e ≤ 1.")
+    tangential_stiffness_ratio: float = Field(_CORE_CONTACT.tangential_stiffness_ratio, gt=0, description="Tangential over normal stiffness k_t/k_n [1].")
+    friction: float = Field(_CORE_CONTACT.friction, ge=0, description="Coulomb friction coefficient μ_c [1].")
+    tangential_damping: bool = Field(_CORE_CONTACT.tangential_damping, description="Apply a tangential dashpot η_t = η_n √(k_t/k_n) [flag].")
+    substeps: int | None = Field(_CORE_CONTACT.substeps, ge=1, description="Fixed number of contact sub-steps per fluid step [1]; null lets the solver pick Δt_s ≤ t_c/20.")
+    contact_end: ContactEnd = Field(_CORE_CONTACT.contact_end, description="Rule that ends a contact: 'overlap' (overlap back to zero) or 'force' (normal force back to zero) [choice].")
+    substeps_per_contact: float = Field(_CORE_CONTACT.substeps_per_contact, ge=20, description="Minimum sub-steps per contact duration t_c when substeps is null [1] (SPEC §6 asks for at least 20).")
+
+    def to_core(self) -> ContactParameters:
+        return ContactParameters(**dict(self))
+
+
+class PressureSpec(BaseModel):
+    """C-HSMAC / Bi-CGSTAB settings (SPEC §4.3); mirrors ``PressureSettings``."""
+
+    model_config = _MODEL_CONFIG
+
+    divergence_tolerance: float = Field(_CORE_PRESSURE.divergence_tolerance, gt=0, description="D₀ [1/s]: C-HSMAC stops when max|div û| < D₀ in every cell.")
+    solver_tolerance: float = Field(_CORE_PRESSURE.solver_tolerance, gt=0, lt=1, description="ε_φ [1]: relative residual asked of the first Bi-CGSTAB solve.")
+    tightening: float = Field(_CORE_PRESSURE.tightening, gt=0, lt=1, description="α [1] < 1: the k-th solve is asked for α^k ε_φ.")
+    max_outer_iterations: int = Field(_CORE_PRESSURE.max_outer_iterations, ge=1, description="C-HSMAC iterations before the step fails [1].")
+    max_inner_iterations: int = Field(_CORE_PRESSURE.max_inner_iterations, ge=1, description="Bi-CGSTAB iterations per solve [1].")
+    preconditioner: Preconditioner = Field(_CORE_PRESSURE.preconditioner, description="Bi-CGSTAB preconditioner: 'none', 'jacobi' or 'multigrid' [choice].")
+
+    def to_core(self) -> PressureSettings:
+        return PressureSettings(**dict(self))
+
+
+class SettlingSpec(BaseModel):
+    """Phase 1, settling in still water; mirrors ``SettlingSettings``."""
+
+    model_config = _MODEL_CONFIG
+
+    speed_tolerance: float = Field(_CORE_SETTLING.speed_tolerance, gt=0, description="Mobile-disc speed below which it counts as at rest [in √(g d)].")
+    hold_time: float = Field(_CORE_SETTLING.hold_time, ge=0, description="How long the speed must stay below the tolerance [in √(d/g)].")
+    max_time: float = Field(_CORE_SETTLING.max_time, gt=0, description="Give up settling after this time [s]; the run then fails.")
+
+    def to_core(self) -> SettlingSettings:
+        return SettlingSettings(**dict(self))
+
+
+class OnsetSpec(BaseModel):
+    """Event detection rule (SPEC §8); mirrors ``OnsetRule``."""
+
+    model_config = _MODEL_CONFIG
+
+    rotation_threshold: float = Field(_CORE_ONSET.rotation_threshold, gt=0, lt=90, description="C1 when the rotation about the downstream pivot exceeds this [deg] and the upstream contact has opened.")
+    gamma_min_drag_fraction: float = Field(_CORE_ONSET.gamma_min_drag_fraction, ge=0, lt=1, description="γ = F_D*/F_D is evaluated only where |F_D| > this × F_G [1].")
+    release_margin_steps: int = Field(_CORE_ONSET.release_margin_steps, ge=0, description="After release (C2) the run continues this many steps [1].")
+
+    def to_core(self) -> OnsetRule:
+        return OnsetRule(**dict(self))
+
+
+class IncipientMotionCaseSpec(BaseModel):
+    """One incipient-motion run (SPEC §8); mirrors ``IncipientMotionCase`` with the same defaults."""
+
+    model_config = _MODEL_CONFIG
+
+    particle_diameter: float = Field(_CORE_CASE.particle_diameter, gt=0, description="Mobile-disc diameter d [m] (paper 0.01).")
+    specific_gravity: float = Field(_CORE_CASE.specific_gravity, gt=0, description="Specific gravity s = σ/ρ_f [1] of mobile and bed discs (paper 2.5).")
+    bed_diameter_ratio: float = Field(_CORE_CASE.bed_diameter_ratio, gt=0, description="Bed-disc over mobile-disc diameter K/d [1] (paper 1).")
+    fluid_density: float = Field(_CORE_CASE.fluid_density, gt=0, description="Fluid density ρ_f [kg/m³].")
+    kinematic_viscosity: float = Field(_CORE_CASE.kinematic_viscosity, gt=0, description="Kinematic viscosity ν [m²/s].")
+    gravity: float = Field(_CORE_CASE.gravity, gt=0, description="Gravitational acceleration |g| [m/s²].")
+    domain_length: float = Field(_CORE_CASE.domain_length, gt=0, description="Domain length L [in particle diameters] (paper 6).")
+    domain_height: float = Field(_CORE_CASE.domain_height, gt=0, description="Domain height H [in particle diameters] (paper 5).")
+    cells_per_diameter: int = Field(_CORE_CASE.cells_per_diameter, ge=1, description="Grid resolution d/Δx [cells per diameter] (paper 8 → 48 × 40).")
+    bed_particles: int = Field(_CORE_CASE.bed_particles, ge=2, description="Number of fixed bed discs [1] (paper 6).")
+    pocket: int = Field(_CORE_CASE.pocket, ge=1, description="The mobile disc sits between bed discs pocket and pocket+1 [1-based index] (paper 3).")
+    initial_gap: float = Field(_CORE_CASE.initial_gap, ge=0, description="Gap above the pocket at the start of settling [in particle diameters].")
+    pressure_drop_ratio: float = Field(_CORE_CASE.pressure_drop_ratio, ge=0, description="Pressure-drop ratio r = ΔP/(ρ_s g d) [1] (paper 1.02), ρ_s the particle density.")
+    time_step: float | None = Field(_CORE_CASE.time_step, gt=0, description="Fixed time step Δt [s] (paper 2e-4); null = Courant-limited from courant_number.")
+    courant_number: float = Field(_CORE_CASE.courant_number, gt=0, le=1, description="Target max|u|Δt/Δx [1] when time_step is null.")
+    forcing_steps: int = Field(_CORE_CASE.forcing_steps, ge=1, description="Maximum number of forcing steps [1] (paper 2000).")
+    gravity_placement: GravityPlacement = Field(_CORE_CASE.gravity_placement, description="Where the submerged weight acts: 'particle_equation' (default) or 'grid' [choice, SPEC §2].")
+    reference_velocity: ReferenceVelocity = Field(_CORE_CASE.reference_velocity, description="U_ref of F_D*: 'centre_height' (default) or 'mean_over_height' [choice, SPEC §8].")
+    contact: ContactSpec = Field(default_factory=ContactSpec, description="DEM contact law (SPEC §6).")
+    pressure: PressureSpec = Field(default_factory=PressureSpec, description="Pressure solver settings (SPEC §4.3).")
+    settling: SettlingSpec = Field(default_factory=SettlingSpec, description="Phase 1 settling settings.")
+    onset: OnsetSpec = Field(default_factory=OnsetSpec, description="Event detection rule.")
+    snapshot_interval: int = Field(_CORE_CASE.snapshot_interval, ge=0, description="Write field snapshots every this many forcing steps [1]; 0 = none.")
+
+    def to_core(self) -> IncipientMotionCase:
+        """The core's frozen dataclass with the same values."""
+        values = dict(self)
+        for name in ("contact", "pressure", "settling", "onset"):
+            values[name] = values[name].to_core()
+        return IncipientMotionCase(**values)
+
+
+CASE_SPECS: dict[str, type[BaseModel]] = {"incipient_motion": IncipientMotionCaseSpec}
+"""Case type → its pydantic model (``fixed_cylinder`` will join once the core defines it)."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Physical cross-field checks
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One validation finding: ``path`` is a dotted key path (``sweep.axes[0].path``)."""
+
+    path: str
+    message: str
+
+    def line(self, source: str) -> str:
+        return f"{source}: {self.path}: {self.message}" if self.path else f"{source}: {self.message}"
+
+
+def _g(value: float) -> str:
+    return f"{value:.3g}"
+
+
+def courant_estimate(case: IncipientMotionCaseSpec) -> tuple[float, float]:
+    """(estimated Courant number [1], velocity scale U [m/s]) for a fixed time step (module doc)."""
+    if case.time_step is None:
+        return math.nan, math.nan
+    d = case.particle_diameter
+    rho_s = case.specific_gravity * case.fluid_density
+    pressure_drop = case.pressure_drop_ratio * rho_s * case.gravity * d
+    length = case.domain_length * d
+    height = case.domain_height * d
+    gradient = pressure_drop / length
+    duration = case.forcing_steps * case.time_step
+    u_accelerated = gradient * duration / case.fluid_density
+    u_star = math.sqrt(gradient * height / case.fluid_density)
+    roughness = case.bed_diameter_ratio * d
+    log_argument = 11.0 * height / roughness
+    u_equilibrium = u_star / KARMAN * math.log(log_argument) if log_argument > 1.0 else math.inf
+    velocity = min(u_accelerated, u_equilibrium)
+    spacing = d / case.cells_per_diameter
+    return velocity * case.time_step / spacing, velocity
+
+
+def contact_duration(case: IncipientMotionCaseSpec) -> float:
+    """t_c [s] of the mobile disc against a fixed disc or wall (m_eff = m, per metre of span)."""
+    mass = case.specific_gravity * case.fluid_density * math.pi * case.particle_diameter**2 / 4.0
+    k_n = case.contact.normal_stiffness
+    log_e = math.log(case.contact.restitution)
+    zeta = -log_e / math.sqrt(math.pi**2 + log_e**2)
+    damping = 2.0 * zeta * math.sqrt(mass * k_n)
+    return math.pi / math.sqrt(k_n / mass - (damping / (2.0 * mass)) ** 2)
+
+
+def case_problems(case: BaseModel) -> tuple[list[Problem], list[Problem]]:
+    """Physical cross-field checks of a validated case: (errors, warnings), paths relative to the case."""
+    errors: list[Problem] = []
+    warnings: list[Problem] = []
+    if not isinstance(case, IncipientMotionCaseSpec):
+        return errors, warnings
+    n = case.cells_per_diameter
+    if n < 4:
+        errors.append(Problem("cells_per_diameter", f"{n} cells per particle diameter cannot represent a disc on the grid; at least 4 are needed"))
+    elif n < 8:
+        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the fluid force on the particle is then uncertain by more than ~10 % (SPEC §8a)"))
+    for name in ("domain_length", "domain_height"):
+        cells = getattr(case, name) * n
+        if abs(cells - round(cells)) > 1e-9:
+            errors.append(Problem(name, f"{_g(getattr(case, name))} d × {n} cells per diameter = {cells:.6g} cells: the domain must hold a whole number of cells"))
+    if case.specific_gravity <= 1.0:
+        errors.append(Problem("specific_gravity", f"s = {_g(case.specific_gravity)} ≤ 1: a disc no heavier than the fluid does not settle into its pocket"))
+    if case.pocket > case.bed_particles - 1:
+        errors.append(Problem("pocket", f"pocket {case.pocket} needs bed discs {case.pocket} and {case.pocket + 1}, but there are only {case.bed_particles} bed discs"))
+    bed_length = case.bed_particles * case.bed_diameter_ratio
+    if bed_length > case.domain_length + 1e-9:
+        errors.append(Problem("domain_length", f"{case.bed_particles} touching bed discs of {_g(case.bed_diameter_ratio)} d need a length of {_g(bed_length)} d, but the domain is {_g(case.domain_length)} d long"))
+    needed_height = case.bed_diameter_ratio + 1.0 + case.initial_gap
+    if case.domain_height <= needed_height:
+        errors.append(Problem("domain_height", f"the mobile disc resting on the bed reaches {_g(needed_height)} d, the lid is at {_g(case.domain_height)} d: the disc does not fit under the lid"))
+    if case.time_step is not None:
+        courant, velocity = courant_estimate(case)
+        if courant > 1.0:
+            errors.append(Problem("time_step", (
+                f"Δt = {_g(case.time_step)} s is too long for the flow this forcing drives: with a velocity scale U ≈ {_g(velocity)} m/s "
+                f"(free acceleration by the pressure gradient, capped by the rough-bed log law) and Δx = {_g(case.particle_diameter / n)} m "
+                f"the Courant number U Δt/Δx ≈ {_g(courant)} exceeds 1 (QSI stability limit); shorten time_step, or set it to null for a Courant-limited step")))
+        if case.contact.substeps is not None:
+            t_c = contact_duration(case)
+            sub = case.time_step / case.contact.substeps
+            if sub > t_c / 20.0:
+                needed = math.ceil(case.time_step / (t_c / 20.0))
+                errors.append(Problem("contact.substeps", (
+                    f"with Δt = {_g(case.time_step)} s and {case.contact.substeps} contact sub-steps each sub-step lasts {_g(sub)} s, "
+                    f"longer than 1/20 of the contact duration t_c = {_g(t_c)} s of the mobile disc (k_n = {_g(case.contact.normal_stiffness)} N/m², "
+                    f"e = {_g(case.contact.restitution)}): a collision would be resolved by fewer than 20 sub-steps; use at least {needed} or leave substeps null")))
+    return errors, warnings
+
+
+# ----------------------------------------------------------------------------------------------
+# Study models
+# ----------------------------------------------------------------------------------------------
+
+
+class SweepAxis(BaseModel):
+    """One sweep axis: a case parameter addressed by dotted path and the values it takes."""
+
+    model_config = _MODEL_CONFIG
+
+    path: str = Field(description="Dotted path of a case parameter, e.g. 'pressure_drop_ratio' or 'contact.friction' [key path].")
+    values: list[Any] = Field(min_length=1, description="Values of the parameter [in the parameter's own unit, see the case schema].")
+    group: str | None = Field(None, description="Axes with the same group label are zipped together (equal lengths); groups and ungrouped axes combine as a product [label].")
+
+
+class SweepSpec(BaseModel):
+    """How the axes combine into cases."""
+
+    model_config = _MODEL_CONFIG
+
+    mode: Literal["product", "zip"] = Field("product", description="'product': every combination (axes sharing a 'group' label are zipped first); 'zip': the i-th values of all axes together (equal lengths) [choice].")
+    axes: list[SweepAxis] = Field(default_factory=list, description="Sweep axes; none = the base case alone.")
+
+
+class ExecutionSpec(BaseModel):
+    """How the cases are executed."""
+
+    model_config = _MODEL_CONFIG
+
+    jobs: int = Field(2, ge=1, description="Number of cases run at the same time [workers].")
+    backend: Literal["loky", "dask"] = Field("loky", description="'loky' (joblib, local processes) or 'dask' (dask.distributed) [choice].")
+    scheduler: str | None = Field(None, description="Dask scheduler address (tcp://host:port); null starts a local cluster on 127.0.0.1 [address].")
+    timeout: float | None = Field(3600.0, gt=0, description="Wall-clock limit per case attempt [s]; null = none. Enforced by killing the case's subprocess.")
+    retries: int = Field(0, ge=0, description="Extra attempts after a timeout or a crash of the case process [1]; solver errors (e.g. divergence) are deterministic and not retried.")
+    isolation: Literal["subprocess", "inline"] = Field("subprocess", description="'subprocess' (each case in its own Python process, hard timeout) or 'inline' (in the worker; timeout checked at each progress call) [choice].")
+
+
+class OutputSpec(BaseModel):
+    """Where and how results are written."""
+
+    model_config = _MODEL_CONFIG
+
+    directory: str | None = Field(None, description="Study directory [path]; null = runs/<study name> (relative to the working directory).")
+    formats: list[Literal["parquet", "csv"]] = Field(default_factory=lambda: ["parquet", "csv"], min_length=1, description="Table formats written side by side [choice].")
+    time_series: bool = Field(True, description="Also write the long-format time-series table of all cases [flag].")
+
+
+class ThresholdSearchSpec(BaseModel):
+    """Bisection of the pressure-drop ratio for the smallest value with rolling onset (C1)."""
+
+    model_config = _MODEL_CONFIG
+
+    lower: float = Field(gt=0, description="Lower end of the initial bracket of r = ΔP/(ρ_s g d) [1]; expected not to roll.")
+    upper: float = Field(gt=0, description="Upper end of the initial bracket [1]; expected to roll.")
+    tolerance: float = Field(gt=0, description="Stop when the bracket is narrower than this [1, in r].")
+    horizon: float = Field(gt=0, description="Rolling counts only if C1 happens within this time after the forcing starts [s].")
+    max_runs: int = Field(30, ge=2, description="Largest number of runs per search group [1].")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "ThresholdSearchSpec":
+        if self.upper <= self.lower:
+            raise ValueError(f"the bracket is empty: upper ({self.upper}) must exceed lower ({self.lower})")
+        return self
+
+
+class StudySpec(BaseModel):
+    """A parameter study: base case, sweep, execution and output settings."""
+
+    model_config = _MODEL_CONFIG
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", description="Study name; the default output directory is runs/<name> [identifier].")
+    description: str = Field("", description="Free text [text].")
+    study_type: Literal["sweep", "threshold_search"] = Field("sweep", description="'sweep' runs every case of the sweep; 'threshold_search' bisects the pressure-drop ratio for each sweep case [choice].")
+    case_type: Literal["incipient_motion"] = Field("incipient_motion", description="Which core case the base case describes [choice].")
+    case: IncipientMotionCaseSpec = Field(default_factory=IncipientMotionCaseSpec, description="The base case (same fields as a standalone case YAML).")
+    sweep: SweepSpec = Field(default_factory=SweepSpec, description="Sweep axes.")
+    execution: ExecutionSpec = Field(default_factory=ExecutionSpec, description="Execution settings.")
+    output: OutputSpec = Field(default_factory=OutputSpec, description="Output settings.")
+    search: ThresholdSearchSpec | None = Field(None, description="Threshold-search settings (required when study_type is threshold_search).")
+
+    @field_validator("case", mode="before")
+    @classmethod
+    def _case_mapping(cls, value: Any) -> Any:
+        return {} if value is None else value
+
+    def output_directory(self) -> Path:
+        return Path(self.output.directory) if self.output.directory else Path("runs") / self.name
+
+
+# ----------------------------------------------------------------------------------------------
+# Paths into the case model
+# ----------------------------------------------------------------------------------------------
+
+
+def parameter_paths(model: type[BaseModel] = IncipientMotionCaseSpec, prefix: str = "") -> dict[str, Any]:
+    """Every leaf parameter of a case model: dotted path → its pydantic FieldInfo."""
+    paths: dict[str, Any] = {}
+    for name, info in model.model_fields.items():
+        annotation = info.annotation
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            paths.update(parameter_paths(annotation, f"{prefix}{name}."))
+        else:
+            paths[f"{prefix}{name}"] = info
+    return paths
+
+
+def unknown_path_message(path: str, known: typing.Iterable[str]) -> str:
+    close = difflib.get_close_matches(path, list(known), n=1, cutoff=0.6)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"unknown case parameter '{path}'{hint}"
+
+
+def set_path(values: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """Copy of a nested dict with ``path`` (dotted) set to ``value``."""
+    head, _, rest = path.partition(".")
+    out = dict(values)
+    if rest:
+        inner = out.get(head)
+        out[head] = set_path(dict(inner) if isinstance(inner, dict) else {}, rest, value)
+    else:
+        out[head] = value
+    return out
+
+
+def get_path(values: dict[str, Any], path: str) -> Any:
+    for part in path.split("."):
+        values = values[part]
+    return values
+
+
+# ----------------------------------------------------------------------------------------------
+# Loading and error formatting
+# ----------------------------------------------------------------------------------------------
+
+
+class SpecError(Exception):
+    """An invalid specification: every problem on one line (``file: key.path: reason``)."""
+
+    def __init__(self, source: str, problems: list[Problem]):
+        self.source = source
+        self.problems = problems
+        super().__init__("\n".join(problem.line(source) for problem in problems))
+
+    @property
+    def lines(self) -> list[str]:
+        return [problem.line(self.source) for problem in self.problems]
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that rejects duplicate mapping keys (no tag-based object construction)."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    loader.flatten_mapping(node)
+    mapping: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in mapping:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}'", key_node.start_mark)
+        mapping[key] = loader.construct_object(value_node, deep=deep)
+    return mapping
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: Path) -> Any:
+    """Safe YAML load; raises SpecError with the line and column on a syntax error."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise SpecError(source, [Problem("", f"cannot read the file: {error.strerror or error}")]) from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 — a SafeLoader subclass
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None) or getattr(error, "context_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        reason = getattr(error, "problem", None) or str(error)
+        raise SpecError(source, [Problem(where, f"invalid YAML: {reason}")]) from None
+
+
+def format_location(location: tuple[Any, ...], prefix: str = "") -> str:
+    text = prefix
+    for part in location:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text
+
+
+def _nested_model(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for inner in typing.get_args(annotation):
+        found = _nested_model(inner)
+        if found is not None:
+            return found
+    return None
+
+
+def _model_at(root: type[BaseModel], location: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model class found at a location (for 'did you mean' on unknown keys)."""
+    model: type[BaseModel] | None = root
+    for part in location:
+        if isinstance(part, int) or model is None:
+            continue
+        info = model.model_fields.get(str(part))
+        model = _nested_model(info.annotation) if info is not None else None
+    return model
+
+
+def validation_problems(error: ValidationError, root: type[BaseModel] = None, prefix: str = "") -> list[Problem]:
+    """One Problem per pydantic error, with the key path and the offending input."""
+    root = root or StudySpec
+    problems = []
+    for item in error.errors(include_url=False):
+        location = tuple(item["loc"])
+        kind = item["type"]
+        message = item["msg"]
+        if kind == "extra_forbidden":
+            parent = format_location(location[:-1], prefix)
+            message = f"unknown key '{location[-1]}'" + (f" in {parent}" if parent else "")
+            model = _model_at(root, location[:-1])
+            if model is not None:
+                close = difflib.get_close_matches(str(location[-1]), list(model.model_fields), n=1, cutoff=0.6)
+                if close:
+                    message += f" (did you mean '{close[0]}'?)"
+        elif kind != "missing" and "input" in item:
+            message = f"{message} (got {item['input']!r})"
+        if message.startswith("Value error, "):
+            message = message[len("Value error, "):]
+        problems.append(Problem(format_location(location, prefix), message))
+    return problems
+
+
+@dataclass(frozen=True)
+class LoadedStudy:
+    """A validated study, where it came from, and the warnings found while validating it."""
+
+    spec: StudySpec
+    source: str
+    warnings: tuple[str, ...]
+
+
+def validate_study_data(data: Any, source: str) -> LoadedStudy:
+    """Validate an already parsed study mapping (see :func:`load_study`)."""
+    if not isinstance(data, dict):
+        raise SpecError(source, [Problem("", f"a study must be a mapping of keys, got {type(data).__name__}")])
+    try:
+        study = StudySpec.model_validate(data)
+    except ValidationError as error:
+        raise SpecError(source, validation_problems(error)) from None
+    errors, warnings = study_problems(study)
+    if errors:
+        raise SpecError(source, errors)
+    return LoadedStudy(study, source, tuple(problem.line(source) for problem in warnings))
+
+
+def load_study(path: str | Path) -> LoadedStudy:
+    """Read, parse and fully validate a study YAML (including every swept value and case).
+
+    Raises :class:`SpecError` listing every problem found.
+    """
+    return validate_study_data(read_yaml(Path(path)), str(path))
+
+
+def load_case_spec(path: str | Path) -> IncipientMotionCaseSpec:
+    """Read and validate a standalone case YAML (just the case's keys) → pydantic model."""
+    source = str(path)
+    data = read_yaml(Path(path))
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SpecError(source, [Problem("", f"a case must be a mapping of keys, got {type(data).__name__}")])
+    try:
+        case = IncipientMotionCaseSpec.model_validate(data)
+    except ValidationError as error:
+        raise SpecError(source, validation_problems(error, IncipientMotionCaseSpec)) from None
+    errors, _ = case_problems(case)
+    if errors:
+        raise SpecError(source, errors)
+    return case
+
+
+def load_case(path: str | Path) -> IncipientMotionCase:
+    """Read and validate a standalone case YAML → the core's frozen ``IncipientMotionCase``."""
+    return load_case_spec(path).to_core()
+
+
+def case_warnings(case: BaseModel, source: str = "case") -> list[str]:
+    return [problem.line(source) for problem in case_problems(case)[1]]
+
+
+def study_problems(study: StudySpec) -> tuple[list[Problem], list[Problem]]:
+    """Cross-field checks of a pydantic-valid study: base case, axes, every swept value and case."""
+    from .sweep import combine_axes  # local: sweep imports this module
+
+    errors: list[Problem] = []
+    warnings: list[Problem] = []
+    case_model = CASE_SPECS[study.case_type]
+    base_errors, base_warnings = case_problems(study.case)
+    errors += [Problem("case." + p.path, p.message) for p in base_errors]
+    warnings += [Problem("case." + p.path, p.message) for p in base_warnings]
+
+    known = parameter_paths(case_model)
+    base_values = study.case.model_dump(mode="json")
+    axes_ok = True
+    seen: set[str] = set()
+    for index, axis in enumerate(study.sweep.axes):
+        where = f"sweep.axes[{index}]"
+        if axis.path not in known:
+            errors.append(Problem(f"{where}.path", unknown_path_message(axis.path, known)))
+            axes_ok = False
+            continue
+        if axis.path in seen:
+            errors.append(Problem(f"{where}.path", f"'{axis.path}' is swept by more than one axis"))
+            axes_ok = False
+        seen.add(axis.path)
+        if study.study_type == "threshold_search" and axis.path == "pressure_drop_ratio":
+            errors.append(Problem(f"{where}.path", "a threshold search bisects pressure_drop_ratio itself; it cannot also be a sweep axis"))
+            axes_ok = False
+        for value_index, value in enumerate(axis.values):
+            value_where = f"{where}.values[{value_index}]"
+            try:
+                candidate = case_model.model_validate(set_path(base_values, axis.path, value))
+            except ValidationError as error:
+                for problem in validation_problems(error, case_model):
+                    errors.append(Problem(value_where, f"{problem.path}: {problem.message}"))
+                axes_ok = False
+                continue
+            value_errors, _ = case_problems(candidate)
+            for problem in value_errors:
+                errors.append(Problem(value_where, f"{axis.path} = {value!r}: {problem.path}: {problem.message}"))
+                axes_ok = False
+    from .sweep import axis_blocks
+
+    for label, block in axis_blocks(study.sweep):
+        lengths = [len(study.sweep.axes[index].values) for index in block]
+        if len(set(lengths)) > 1:
+            where = "sweep.axes" if label is None else f"sweep.axes (group '{label}')"
+            errors.append(Problem(where, f"zipped axes {[study.sweep.axes[i].path for i in block]} must have equal numbers of values, got {lengths}"))
+            axes_ok = False
+    if study.study_type == "threshold_search":
+        if study.search is None:
+            errors.append(Problem("search", "a threshold_search study needs a 'search' section (lower, upper, tolerance, horizon)"))
+        else:
+            case = study.case
+            if case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon:
+                errors.append(Problem("search.horizon", (
+                    f"the horizon {_g(study.search.horizon)} s is longer than a run lasts "
+                    f"(forcing_steps × time_step = {_g(case.forcing_steps * case.time_step)} s): onset after the end of a run cannot be seen")))
+            for label, ratio in (("lower", study.search.lower), ("upper", study.search.upper)):
+                candidate = case_model.model_validate(set_path(base_values, "pressure_drop_ratio", ratio))
+                for problem in case_problems(candidate)[0]:
+                    errors.append(Problem(f"search.{label}", f"pressure_drop_ratio = {ratio!r}: {problem.path}: {problem.message}"))
+    elif study.search is not None:
+        errors.append(Problem("search", "a 'search' section only applies to study_type: threshold_search"))
+    if errors or not axes_ok:
+        return errors, warnings
+    # Combinations: each generated case is checked as a whole (cross-field checks across axes).
+    seen_messages: set[str] = set()
+    for assignment in combine_axes(study.sweep):
+        values = base_values
+        for path, value in assignment.items():
+            values = set_path(values, path, value)
+        try:
+            candidate = case_model.model_validate(values)
+        except ValidationError as error:  # pragma: no cover - values were validated one by one
+            for problem in validation_problems(error, case_model):
+                errors.append(Problem("sweep", f"{assignment}: {problem.path}: {problem.message}"))
+            continue
+        case_errors, case_warns = case_problems(candidate)
+        label = ", ".join(f"{k}={v!r}" for k, v in assignment.items())
+        for problem in case_errors:
+            errors.append(Problem(f"sweep ({label})", f"{problem.path}: {problem.message}"))
+        for problem in case_warns:
+            if problem.message not in seen_messages:
+                seen_messages.add(problem.message)
+                warnings.append(Problem(f"sweep ({label})", f"{problem.path}: {problem.message}"))
+    return errors, warnings
+
+
+def study_json_schema() -> dict[str, Any]:
+    """JSON schema of a study YAML (every field with its unit in the description)."""
+    return StudySpec.model_json_schema()
+
+
+def case_json_schema() -> dict[str, Any]:
+    """JSON schema of a standalone case YAML."""
+    return IncipientMotionCaseSpec.model_json_schema()

@@ -1,0 +1,172 @@
+"""Study spec → list of cases, each named by a content hash (signac-style).
+
+Canonical case: the case model dumped with every default filled (JSON mode: enums by value),
+floats canonicalised to 12 significant digits (so 0.1 + 0.2 and 0.3 name the same case; −0.0 → 0.0),
+wrapped as ``{"schema_version", "case_type", "case"}`` and serialised with sorted keys and no
+whitespace. The case id is the first 16 hex digits of its SHA-256. It is stable across key order
+and across runs, and changes when any value (or the schema version) changes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import BaseModel
+
+from .spec import CASE_SPECS, SPEC_SCHEMA_VERSION, StudySpec, SweepSpec, set_path
+
+CASE_ID_LENGTH = 16
+"""Hex digits of SHA-256 kept in a case id."""
+
+FLOAT_DIGITS = 12
+"""Significant digits kept when canonicalising floats for the case id."""
+
+
+def canonical_number(value: float) -> float:
+    """Round to FLOAT_DIGITS significant digits; −0.0 → 0.0. Non-finite floats are rejected."""
+    if not math.isfinite(value):
+        raise ValueError(f"non-finite number {value!r} in a case")
+    rounded = float(format(value, f".{FLOAT_DIGITS}g"))
+    return 0.0 if rounded == 0.0 else rounded
+
+
+def canonicalise(value: Any) -> Any:
+    """Recursively canonicalise a JSON-compatible value (floats rounded, keys as strings)."""
+    if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
+        return value
+    if isinstance(value, float):
+        return canonical_number(value)
+    if isinstance(value, dict):
+        return {str(key): canonicalise(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [canonicalise(item) for item in value]
+    raise TypeError(f"cannot canonicalise {type(value).__name__}")
+
+
+def canonical_case_document(case: BaseModel, case_type: str) -> dict[str, Any]:
+    """The document a case id hashes: schema version, case type and the full canonical case."""
+    return {"schema_version": SPEC_SCHEMA_VERSION, "case_type": case_type, "case": canonicalise(case.model_dump(mode="json"))}
+
+
+def canonical_json(document: dict[str, Any]) -> str:
+    return json.dumps(document, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def case_identifier(case: BaseModel, case_type: str = "incipient_motion") -> str:
+    """Case id: first CASE_ID_LENGTH hex digits of sha256(canonical case JSON)."""
+    digest = hashlib.sha256(canonical_json(canonical_case_document(case, case_type)).encode("ascii")).hexdigest()
+    return digest[:CASE_ID_LENGTH]
+
+
+@dataclass(frozen=True)
+class PlannedCase:
+    """One case of a study: its id, type, validated (canonical) case model and swept values."""
+
+    case_id: str
+    case_type: str
+    case: BaseModel
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    def document(self) -> dict[str, Any]:
+        """What case.json holds."""
+        return {"case_id": self.case_id, **canonical_case_document(self.case, self.case_type), "parameters": canonicalise(self.parameters)}
+
+
+def axis_blocks(sweep: SweepSpec) -> list[tuple[str | None, list[int]]]:
+    """Axis indices zipped together: one block for 'zip' mode; otherwise one per group label and
+    one per ungrouped axis, in order of first appearance."""
+    if sweep.mode == "zip":
+        return [(None, list(range(len(sweep.axes))))] if sweep.axes else []
+    blocks: list[tuple[str | None, list[int]]] = []
+    labels: dict[str, int] = {}
+    for index, axis in enumerate(sweep.axes):
+        if axis.group is None:
+            blocks.append((None, [index]))
+        elif axis.group in labels:
+            blocks[labels[axis.group]][1].append(index)
+        else:
+            labels[axis.group] = len(blocks)
+            blocks.append((axis.group, [index]))
+    return blocks
+
+
+def combine_axes(sweep: SweepSpec) -> list[dict[str, Any]]:
+    """Assignments {path: value} of the sweep: a product over blocks of zipped axes (axis order kept)."""
+    if not sweep.axes:
+        return [{}]
+    block_rows = []
+    for _, block in axis_blocks(sweep):
+        block_rows.append([{sweep.axes[i].path: value for i, value in zip(block, row)}
+                           for row in zip(*(sweep.axes[i].values for i in block))])
+    order = [axis.path for axis in sweep.axes]
+    assignments = []
+    for combination in itertools.product(*block_rows):
+        merged: dict[str, Any] = {}
+        for part in combination:
+            merged.update(part)
+        assignments.append({path: merged[path] for path in order})
+    return assignments
+
+
+def make_case(base: BaseModel, case_type: str, overrides: dict[str, Any]) -> PlannedCase:
+    """Apply dotted-path overrides to a base case and name the result (values re-validated)."""
+    model = CASE_SPECS[case_type]
+    values = base.model_dump(mode="json")
+    for path, value in overrides.items():
+        values = set_path(values, path, value)
+    validated = model.model_validate(values)
+    canonical = model.model_validate(canonicalise(validated.model_dump(mode="json")))
+    parameters = {path: _json_value(validated, path) for path in overrides}
+    return PlannedCase(case_identifier(canonical, case_type), case_type, canonical, parameters)
+
+
+def _json_value(case: BaseModel, path: str) -> Any:
+    value: Any = case.model_dump(mode="json")
+    for part in path.split("."):
+        value = value[part]
+    return canonicalise(value)
+
+
+def expand_study(study: StudySpec) -> list[PlannedCase]:
+    """Every case of a sweep study, in sweep order, duplicates (same id) removed."""
+    planned: list[PlannedCase] = []
+    seen: set[str] = set()
+    for assignment in combine_axes(study.sweep):
+        case = make_case(study.case, study.case_type, assignment)
+        if case.case_id not in seen:
+            seen.add(case.case_id)
+            planned.append(case)
+    return planned
+
+
+def swept_paths(study: StudySpec) -> list[str]:
+    return [axis.path for axis in study.sweep.axes]
+
+
+def planned_from_document(document: dict[str, Any]) -> PlannedCase:
+    """Rebuild a PlannedCase from a case.json document (checks the stored id)."""
+    case_type = document["case_type"]
+    case = CASE_SPECS[case_type].model_validate(document["case"])
+    case_id = case_identifier(case, case_type)
+    if document.get("case_id") not in (None, case_id):
+        raise ValueError(f"case.json names case {document.get('case_id')} but its content hashes to {case_id}")
+    return PlannedCase(case_id, case_type, case, dict(document.get("parameters", {})))
+
+
+__all__ = [
+    "PlannedCase",
+    "case_identifier",
+    "canonical_case_document",
+    "canonical_json",
+    "combine_axes",
+    "expand_study",
+    "make_case",
+    "planned_from_document",
+    "set_path",
+    "swept_paths",
+]

@@ -1,0 +1,223 @@
+"""Runner: resume after SIGKILL, failure isolation, timeouts, retries, loky vs dask (fake solver)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from mics_study import runner as runner_module
+from mics_study.cli import app
+from mics_study.tables import read_table
+
+from test_study_support import fake_reference, markers
+
+cli = CliRunner()
+
+
+def study_file(tmp_path: Path, name: str, ratios, *, jobs=2, isolation="inline", timeout=60, retries=0, extra_axes="") -> Path:
+    text = f"""
+    name: {name}
+    case:
+      forcing_steps: 400
+    sweep:
+      axes:
+        - path: pressure_drop_ratio
+          values: {list(ratios)}
+    {textwrap.indent(textwrap.dedent(extra_axes), "    ").strip()}
+    execution:
+      jobs: {jobs}
+      isolation: {isolation}
+      timeout: {timeout}
+      retries: {retries}
+    output:
+      directory: {tmp_path / ("runs-" + name)}
+    """
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def run_cli(spec: Path, solver: str = "run", *arguments: str):
+    return cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference(solver)}", *arguments])
+
+
+def case_dirs(directory: Path) -> list[Path]:
+    return sorted((directory / "cases").iterdir())
+
+
+def test_finished_study_is_not_recomputed_and_says_so(tmp_path):
+    spec = study_file(tmp_path, "again", [0.8, 1.0, 1.2], jobs=1)
+    first = run_cli(spec)
+    assert first.exit_code == 0, first.output
+    assert "ran 3 cases" in first.output
+    second = run_cli(spec)
+    assert second.exit_code == 0
+    assert "nothing new to run" in second.output
+    directory = tmp_path / "runs-again"
+    assert all(markers(case, "start") == 1 for case in case_dirs(directory))
+    for case in case_dirs(directory):
+        status = json.loads((case / "status.json").read_text())
+        assert status["state"] == "done" and status["attempts"] == 1 and status["host"] and status["pid"]
+        assert {"case.json", "status.json", "run.log", "result.h5", "result.json", "time_series.npz"} <= {p.name for p in case.iterdir()}
+    plan = cli.invoke(app, ["plan", str(spec)])
+    assert "3 already done, 0 failed, 0 to run" in plan.output
+
+
+def test_diverging_case_is_isolated_and_reported(tmp_path):
+    spec = study_file(tmp_path, "diverge", [0.8, 1.0, 1.6, 1.2], jobs=2, isolation="subprocess")
+    result = run_cli(spec, "run_diverging")
+    assert result.exit_code == 1, result.output
+    assert "1 failed cases:" in result.output
+    failed_line = next(line for line in result.output.splitlines() if "[diverged]" in line)
+    assert "pressure_drop_ratio=1.6" in failed_line and "step 137" in failed_line
+    directory = tmp_path / "runs-diverge"
+    states = {}
+    for case in case_dirs(directory):
+        status = json.loads((case / "status.json").read_text())
+        states[json.loads((case / "case.json").read_text())["parameters"]["pressure_drop_ratio"]] = status
+    assert [states[r]["state"] for r in (0.8, 1.0, 1.2)] == ["done"] * 3
+    failed = states[1.6]
+    assert failed["state"] == "failed" and failed["error"]["kind"] == "diverged"
+    assert "exceeds the limit 1" in failed["error"]["message"] and "SimulationDiverged" in failed["error"]["traceback_tail"]
+    summary = read_table(directory / "tables" / "summary.parquet")
+    row = summary[summary["pressure_drop_ratio"] == 1.6].iloc[0]
+    assert row["status"] == "failed" and row["error_kind"] == "diverged" and "step 137" in row["error_message"]
+    status = cli.invoke(app, ["status", str(directory)])
+    assert status.exit_code == 1 and "3 done, 1 failed" in status.output
+    # Without --retry-failed the failure is reported again but not rerun; with it, it is rerun.
+    again = run_cli(spec, "run_diverging")
+    assert again.exit_code == 1 and "nothing new to run" in again.output and "--retry-failed" in again.output
+    retried = run_cli(spec, "run_diverging", "--retry-failed")
+    assert retried.exit_code == 1 and "ran 1 cases" in retried.output
+    case = next(c for c in case_dirs(directory) if json.loads((c / "case.json").read_text())["parameters"]["pressure_drop_ratio"] == 1.6)
+    assert json.loads((case / "status.json").read_text())["attempts"] == 2
+
+
+def test_timeout_kills_the_case_process_and_retries(tmp_path):
+    spec = study_file(tmp_path, "slow", [1.0], jobs=1, isolation="subprocess", timeout=1.0, retries=1)
+    clock = time.monotonic()
+    result = run_cli(spec, "run_sleeping")
+    elapsed = time.monotonic() - clock
+    assert result.exit_code == 1
+    assert "[timeout]" in result.output
+    assert elapsed < 15.0
+    (case,) = case_dirs(tmp_path / "runs-slow")
+    status = json.loads((case / "status.json").read_text())
+    assert status["attempts"] == 2 and status["error"]["kind"] == "timeout"
+    assert [entry["outcome"] for entry in status["history"]] == ["timeout", "timeout"]
+
+
+def test_inline_timeout_is_enforced_through_the_progress_callback(tmp_path):
+    spec = study_file(tmp_path, "inline", [1.0], jobs=1, isolation="inline", timeout=0.5)
+    result = run_cli(spec, "run_sleeping")
+    assert result.exit_code == 1 and "[timeout]" in result.output
+
+
+def test_stale_running_status_is_rerun(tmp_path):
+    spec = study_file(tmp_path, "stale", [1.0], jobs=1)
+    assert run_cli(spec).exit_code == 0
+    (case,) = case_dirs(tmp_path / "runs-stale")
+    (case / "result.json").unlink()  # as if killed before the result was written
+    status = json.loads((case / "status.json").read_text())
+    (case / "status.json").write_text(json.dumps({**status, "state": "running"}))
+    assert runner_module.case_state(case) == "pending"
+    result = run_cli(spec)
+    assert result.exit_code == 0 and "ran 1 cases" in result.output
+    assert markers(case, "done") == 2
+
+
+def test_killed_study_resumes_without_losing_or_duplicating_cases(tmp_path):
+    ratios = [0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4]
+    spec = study_file(tmp_path, "killed", ratios, jobs=2, isolation="subprocess")
+    directory = tmp_path / "runs-killed"
+    command = [sys.executable, "-m", "mics_study.cli", "run", str(spec), "--no-progress",
+               "--solver", f"incipient_motion={fake_reference('run_slow')}"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            finished = list(directory.glob("cases/*/result.json")) if directory.exists() else []
+            if len(finished) >= 3:
+                break
+            assert process.poll() is None, "the study finished before it could be killed"
+            time.sleep(0.05)
+        os.killpg(process.pid, signal.SIGKILL)
+    finally:
+        process.wait()
+    time.sleep(1.0)  # orphaned case processes notice their dead parent (watchdog, 0.5 s)
+    done_before = {path.parent.name for path in directory.glob("cases/*/result.json")}
+    assert 3 <= len(done_before) < len(ratios)
+    started_before = {case.name: markers(case, "start") for case in case_dirs(directory)}
+    # A solver call that returned but whose result was not yet persisted when the study was killed
+    # is not a finished case: it is (correctly) run again, so count those calls too.
+    returned_before = {case.name: markers(case, "done") for case in case_dirs(directory)}
+
+    resumed = run_cli(spec, "run_slow")
+    assert resumed.exit_code == 0, resumed.output
+    assert f"ran {len(ratios) - len(done_before)} cases" in resumed.output
+    cases = case_dirs(directory)
+    assert len(cases) == len(ratios)
+    for case in cases:
+        assert json.loads((case / "status.json").read_text())["state"] == "done"
+        if case.name in done_before:  # finished cases were not run again
+            assert markers(case, "start") == 1 and markers(case, "done") == 1, case.name
+        else:  # unfinished cases ran exactly once more, to completion
+            assert markers(case, "start") == started_before.get(case.name, 0) + 1, case.name
+            assert markers(case, "done") == returned_before.get(case.name, 0) + 1, case.name
+        assert (case / "result.json").exists()
+    summary = read_table(directory / "tables" / "summary.parquet")
+    assert len(summary) == len(ratios) and set(summary["status"]) == {"done"}
+    assert sorted(summary["pressure_drop_ratio"]) == ratios
+
+
+def test_dask_backend_gives_the_same_tables_as_loky(tmp_path):
+    pytest.importorskip("dask.distributed")
+    spec = study_file(tmp_path, "backends", [0.8, 1.0, 1.2], jobs=2)
+    loky = run_cli(spec, "run", "--out", str(tmp_path / "loky"))
+    assert loky.exit_code == 0, loky.output
+    dask = run_cli(spec, "run", "--out", str(tmp_path / "dask"), "--backend", "dask")
+    assert dask.exit_code == 0, dask.output
+    volatile = ["elapsed_seconds"]
+    for table in ("summary", "onset", "time_series"):
+        left = read_table(tmp_path / "loky" / "tables" / f"{table}.parquet")
+        right = read_table(tmp_path / "dask" / "tables" / f"{table}.parquet")
+        left = left.drop(columns=[c for c in volatile if c in left]).sort_values(list(left.columns[:3])).reset_index(drop=True)
+        right = right.drop(columns=[c for c in volatile if c in right]).sort_values(list(right.columns[:3])).reset_index(drop=True)
+        pd.testing.assert_frame_equal(left, right)
+
+
+def test_missing_dask_gives_a_clear_error(tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def fake_import(name, *args, **kwargs):
+        if name.startswith("dask"):
+            raise ImportError("No module named 'dask'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", fake_import)
+    spec = study_file(tmp_path, "nodask", [1.0], jobs=1)
+    result = run_cli(spec, "run", "--backend", "dask")
+    assert result.exit_code == 2 and "pip install 'mics[dask]'" in result.output
+
+
+@pytest.mark.slow
+def test_quick_study_with_the_real_solver(tmp_path):
+    """The shipped smoke study with the core solver (``pytest -m slow``; ~10 s on 2 cores)."""
+    spec = Path(__file__).resolve().parent.parent / "studies" / "quick.yaml"
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--out", str(tmp_path / "quick")])
+    assert result.exit_code == 0, result.output
+    summary = read_table(tmp_path / "quick" / "tables" / "summary.parquet")
+    assert len(summary) == 3 and set(summary["status"]) == {"done"}
+    assert summary["steps"].min() > 1

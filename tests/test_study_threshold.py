@@ -1,0 +1,96 @@
+"""Threshold search brackets the fake solver's known threshold; resumable; report figures."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import pytest
+from typer.testing import CliRunner
+
+from mics_core.cases.incipient_motion import IncipientMotionCase
+from mics_study.cli import app
+from mics_study.tables import read_table
+from mics_study.threshold import expected_runs
+
+from test_study_support import fake_reference, markers, threshold_within
+
+cli = CliRunner()
+
+SEARCH = """
+name: search
+study_type: threshold_search
+case:
+  forcing_steps: 1000
+sweep:
+  axes:
+    - path: specific_gravity
+      values: [2.5, 2.65]
+search: {{lower: 0.3, upper: 2.0, tolerance: 0.05, horizon: 0.1}}
+execution: {{jobs: 2, isolation: inline}}
+output: {{directory: {directory}}}
+"""
+
+
+def test_threshold_search_brackets_the_known_threshold(tmp_path):
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(SEARCH.format(directory=directory)))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0, result.output
+    search = json.loads((directory / "search.json").read_text())
+    runs = expected_runs(0.3, 2.0, 0.05)
+    assert runs == 8
+    for group in search["groups"]:
+        exact = threshold_within(IncipientMotionCase(specific_gravity=group["group"]["specific_gravity"]), 0.1)
+        assert group["status"] == "converged"
+        assert group["lower"] < exact <= group["upper"]
+        assert group["upper"] - group["lower"] <= 0.05
+        assert len(group["runs"]) == runs
+    assert result.output.count("critical pressure-drop ratio in [") == 2
+    table = read_table(directory / "tables" / "threshold_search.parquet")
+    assert list(table["runs"]) == [runs, runs] and set(table["status"]) == {"converged"}
+    summary = read_table(directory / "tables" / "summary.parquet")
+    assert len(summary) == 2 * runs  # every bisection run is an ordinary case directory
+    # Resuming a finished search recomputes nothing.
+    again = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert again.exit_code == 0 and "nothing new to run" in again.output
+    assert all(markers(case, "start") == 1 for case in (directory / "cases").iterdir())
+    status = cli.invoke(app, ["status", str(directory)])
+    assert "converged" in status.output
+
+
+def test_search_that_is_not_bracketed_says_so(tmp_path):
+    spec = tmp_path / "search.yaml"
+    spec.write_text(textwrap.dedent(SEARCH.format(directory=tmp_path / "run")).replace("lower: 0.3", "lower: 1.5").replace("upper: 2.0", "upper: 3.0"))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0
+    assert "onset_at_lower after 2 runs" in result.output
+
+
+def test_report_draws_the_study_figures(tmp_path):
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text(textwrap.dedent(f"""
+    name: figures
+    case: {{forcing_steps: 400}}
+    sweep:
+      axes:
+        - {{path: pressure_drop_ratio, values: [0.3, 0.8, 1.2]}}
+        - {{path: cells_per_diameter, values: [8, 10, 12]}}
+    execution: {{jobs: 1, isolation: inline}}
+    output: {{directory: {tmp_path / 'run'}}}
+    """))
+    assert cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"]).exit_code == 0
+    result = cli.invoke(app, ["report", str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    names = {line.rsplit("/", 1)[-1] for line in result.output.splitlines()}
+    assert {"onset_time.png", "critical_shields.png", "gamma.png", "convergence.png"} <= names
+    for name in names:
+        assert (tmp_path / "run" / "figures" / name).stat().st_size > 1000
+    tables = cli.invoke(app, ["tables", str(tmp_path / "run")])
+    assert tables.exit_code == 0 and "summary:" in tables.output
+
+
+@pytest.mark.parametrize(("lower", "upper", "tolerance", "runs"), [(0.3, 2.0, 0.05, 8), (0.0, 1.0, 0.25, 4), (0.5, 0.6, 0.2, 2)])
+def test_expected_runs(lower, upper, tolerance, runs):
+    assert expected_runs(lower, upper, tolerance) == runs
