@@ -14,14 +14,21 @@ Onset quantities missing from a result's statistics are interpolated from its ti
 
 Grid convergence (Roache 1994/1998; Celik et al. 2008, J. Fluids Eng. 130, 078001): with the
 three finest resolutions N₁ > N₂ > N₃ (h ∝ 1/N), r₂₁ = N₁/N₂, r₃₂ = N₂/N₃, ε₂₁ = φ₂ − φ₁,
-ε₃₂ = φ₃ − φ₂ and R = ε₂₁/ε₃₂:
+ε₃₂ = φ₃ − φ₂:
 
-* 0 < R < 1 monotone convergence: observed order p from the fixed point
-  p = |ln|ε₃₂/ε₂₁| + q(p)| / ln r₂₁, q(p) = ln((r₂₁^p − s)/(r₃₂^p − s)), s = sign(ε₃₂/ε₂₁);
-  Richardson extrapolation φ_ext = (r₂₁^p φ₁ − φ₂)/(r₂₁^p − 1);
-  GCI_fine = F_s e_a/(r₂₁^p − 1), e_a = |(φ₁ − φ₂)/φ₁|, safety factor F_s = 1.25
-  (and the same as an absolute band F_s |ε₂₁|/(r₂₁^p − 1), in φ's unit);
-* R < 0 oscillatory, R ≥ 1 divergent, ε₃₂ = 0 undetermined: reported as such, no p, φ_ext or GCI.
+* ε₃₂/ε₂₁ < 0 oscillatory; ε₃₂ = 0 undetermined: reported as such, no p, φ_ext or GCI.
+* same sign: with φ_k = φ* + C h_kᵖ, ε₃₂/ε₂₁ = r₂₁ᵖ (r₃₂ᵖ − 1)/(r₂₁ᵖ − 1), which rises
+  monotonically from ln r₃₂/ln r₂₁ (p → 0) without bound, so a positive observed order exists iff
+  ε₃₂/ε₂₁ > ln r₃₂/ln r₂₁ (= 1 for a constant refinement ratio); otherwise the sequence is
+  *divergent*. p is found by a bracketed root solve of that equation (the same p as Celik's fixed
+  point p = |ln|ε₃₂/ε₂₁| + q(p)|/ln r₂₁, q(p) = ln((r₂₁ᵖ − 1)/(r₃₂ᵖ − 1)), which is not robust
+  for unequal ratios). Note that a first-order quantity on N = 12, 16, 24 has ε₂₁ = ε₃₂: that is
+  convergence (p = 1), not divergence.
+  Richardson extrapolation φ_ext = (r₂₁ᵖ φ₁ − φ₂)/(r₂₁ᵖ − 1);
+  GCI_fine = F_s e_a/(r₂₁^p_g − 1), e_a = |(φ₁ − φ₂)/φ₁|, safety factor F_s = 1.25 (and the same as
+  an absolute band F_s |ε₂₁|/(r₂₁^p_g − 1), in φ's unit), with p_g = min(p, formal order) when a
+  formal order is given (Roache: an observed order above the formal one comes from noise or
+  cancellation and must not shrink the uncertainty band).
 """
 
 from __future__ import annotations
@@ -170,19 +177,22 @@ def onset_quantities(statistics: Mapping[str, Any], events: Mapping[str, Any],
 
 
 def grid_convergence(resolutions: Sequence[float], values: Sequence[float],
-                     safety_factor: float = GCI_SAFETY_FACTOR) -> dict[str, Any]:
+                     safety_factor: float = GCI_SAFETY_FACTOR, formal_order: float | None = None) -> dict[str, Any]:
     """Richardson extrapolation and GCI from the three finest resolutions (module docstring).
 
-    ``resolutions`` are cells per diameter (larger = finer). Returns a dict with the three
-    resolutions and values used, ``convergence`` (monotone | oscillatory | divergent | undetermined |
-    insufficient | incomplete | exact), ``observed_order``, ``extrapolated``, ``gci_fine`` (relative)
-    and ``uncertainty_fine`` (absolute, φ's unit).
+    ``resolutions`` are cells per diameter (larger = finer). ``formal_order``, if given, caps the
+    order used in the GCI. Returns a dict with the three resolutions and values used,
+    ``convergence`` (monotone | oscillatory | divergent | undetermined | insufficient | incomplete |
+    exact), ``observed_order``, ``extrapolated``, ``gci_order`` (the order the GCI used),
+    ``gci_fine`` (relative) and ``uncertainty_fine`` (absolute, φ's unit).
     """
+    from scipy.optimize import brentq
+
     pairs = sorted(((float(n), as_float(v)) for n, v in zip(resolutions, values)), key=lambda item: -item[0])
     out: dict[str, Any] = {"resolution_fine": math.nan, "resolution_medium": math.nan, "resolution_coarse": math.nan,
                            "value_fine": math.nan, "value_medium": math.nan, "value_coarse": math.nan,
                            "convergence": "insufficient", "observed_order": math.nan, "extrapolated": math.nan,
-                           "gci_fine": math.nan, "uncertainty_fine": math.nan}
+                           "gci_order": math.nan, "gci_fine": math.nan, "uncertainty_fine": math.nan}
     if len({n for n, _ in pairs}) < 3 or len(pairs) < 3:
         return out
     (n1, f1), (n2, f2), (n3, f3) = pairs[:3]
@@ -193,36 +203,43 @@ def grid_convergence(resolutions: Sequence[float], values: Sequence[float],
     r21, r32 = n1 / n2, n2 / n3
     e21, e32 = f2 - f1, f3 - f2
     if e21 == 0.0 and e32 == 0.0:
-        out.update(convergence="exact", extrapolated=f1, gci_fine=0.0, uncertainty_fine=0.0)
+        out.update(convergence="exact", extrapolated=f1, gci_order=formal_order if formal_order else math.nan,
+                   gci_fine=0.0, uncertainty_fine=0.0)
         return out
     if e32 == 0.0:
         out["convergence"] = "undetermined"
         return out
-    ratio = e21 / e32
+    if e21 == 0.0:  # converged between the two finest grids
+        out.update(convergence="monotone", extrapolated=f1, gci_fine=0.0, uncertainty_fine=0.0)
+        return out
+    ratio = e32 / e21
     if ratio < 0.0:
         out["convergence"] = "oscillatory"
         return out
-    if ratio >= 1.0:
+    threshold = math.log(r32) / math.log(r21)
+    if ratio <= threshold:
         out["convergence"] = "divergent"
         return out
-    if e21 == 0.0:  # pragma: no cover - ratio would be 0: converged between the two finest
-        out.update(convergence="monotone", extrapolated=f1, gci_fine=0.0, uncertainty_fine=0.0)
+
+    def mismatch(p: float) -> float:  # log of model ratio minus log of observed ratio, increasing in p
+        return p * math.log(r21) + math.log(math.expm1(p * math.log(r32))) - math.log(math.expm1(p * math.log(r21))) - math.log(ratio)
+
+    low, high = 1e-9, 1.0
+    while mismatch(high) < 0.0 and high < 1e3:
+        high *= 2.0
+    if mismatch(high) < 0.0:
+        out["convergence"] = "undetermined"
         return out
-    sign = math.copysign(1.0, e32 / e21)
-    order = abs(math.log(abs(e32 / e21))) / math.log(r21)
-    for _ in range(200):
-        q = math.log((r21**order - sign) / (r32**order - sign))
-        new = abs(math.log(abs(e32 / e21)) + q) / math.log(r21)
-        if abs(new - order) < 1e-12:
-            order = new
-            break
-        order = new
+    order = brentq(mismatch, low, high, xtol=1e-14, rtol=1e-14, maxiter=500)
     factor = r21**order
+    gci_order = min(order, formal_order) if formal_order else order
+    gci_factor = r21**gci_order
     out["convergence"] = "monotone"
     out["observed_order"] = order
+    out["gci_order"] = gci_order
     out["extrapolated"] = (factor * f1 - f2) / (factor - 1.0)
-    out["gci_fine"] = safety_factor * abs(e21 / f1) / (factor - 1.0) if f1 != 0.0 else math.nan
-    out["uncertainty_fine"] = safety_factor * abs(e21) / (factor - 1.0)
+    out["gci_fine"] = safety_factor * abs(e21 / f1) / (gci_factor - 1.0) if f1 != 0.0 else math.nan
+    out["uncertainty_fine"] = safety_factor * abs(e21) / (gci_factor - 1.0)
     return out
 
 

@@ -134,6 +134,30 @@ def test_grid_convergence_formulas():
     assert extract.grid_convergence([8, 16], [1.0, 1.1])["convergence"] == "insufficient"
 
 
+def test_grid_convergence_with_unequal_ratios_first_order_is_convergent_not_divergent():
+    # φ = 5 + 2/N on 12, 16, 24: ε21 = ε32 exactly, yet this is first-order convergence.
+    n = np.array([12.0, 16.0, 24.0])
+    estimate = extract.grid_convergence(n, 5.0 + 2.0 / n)
+    assert estimate["convergence"] == "monotone"
+    assert estimate["observed_order"] == pytest.approx(1.0, rel=1e-9)
+    assert estimate["extrapolated"] == pytest.approx(5.0, rel=1e-12)
+    # a difference that really grows on refinement (order ≤ 0) is divergent
+    assert extract.grid_convergence(n, [5.0, 5.1, 5.3])["convergence"] == "divergent"
+    # φ = 1 + N^(-p) recovers p for several orders with unequal ratios
+    for p in (0.5, 1.0, 2.0, 3.0):
+        assert extract.grid_convergence(n, 1.0 + n**-p)["observed_order"] == pytest.approx(p, rel=1e-8)
+
+
+def test_grid_convergence_caps_the_gci_order_at_the_formal_order():
+    n = np.array([10.0, 20.0, 40.0])
+    phi = 1.0 + (1.0 / n) ** 3  # observed order 3
+    capped = extract.grid_convergence(n, phi, formal_order=1.0)
+    assert capped["observed_order"] == pytest.approx(3.0, rel=1e-9)
+    assert capped["gci_order"] == 1.0
+    assert capped["gci_fine"] == pytest.approx(1.25 * abs((phi[1] - phi[2]) / phi[2]) / (2.0 - 1.0))  # fine = N 40
+    assert extract.grid_convergence(n, phi)["gci_order"] == pytest.approx(3.0, rel=1e-9)
+
+
 def test_soulsby_whitehouse_and_crossings():
     assert extract.soulsby_whitehouse(10.0) == pytest.approx(0.30 / 13.0 + 0.055 * (1 - math.exp(-0.2)))
     time = np.linspace(0.0, 1.0, 11)

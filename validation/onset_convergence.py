@@ -34,7 +34,7 @@ def main() -> None:
     args = parser.parse_args()
     lines = ["| placement | d/Δx | t_D | t_D* | C1 | C2 | γ mean | γ max | U_ref at C1 [m/s] | Re at C1 | Shields at C1 | settled D/F_G |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    gci_lines = ["| placement | event | observed order | extrapolated | GCI (fine) | convergence |", "|---|---|---|---|---|---|"]
+    gci_lines = ["| placement | event | observed order | extrapolated | GCI (fine, order ≤ 1) | convergence |", "|---|---|---|---|---|---|"]
     for placement in GravityPlacement:
         table = {}
         for n in RESOLUTIONS:
@@ -47,7 +47,7 @@ def main() -> None:
                 f" | {_fmt(st['onset_reynolds'], 0)} | {_fmt(st['onset_shields'])} | {_fmt(result.time_series['rolling_criterion'][0])} |")
             print(lines[-1], flush=True)
         for event in EVENTS:
-            gc = grid_convergence(RESOLUTIONS, [table[n][event] for n in RESOLUTIONS])
+            gc = grid_convergence(RESOLUTIONS, [table[n][event] for n in RESOLUTIONS], formal_order=1.0)
             gci_lines.append(f"| {placement.value} | {event} | {_fmt(gc['observed_order'], 2)} | {_fmt(gc['extrapolated'])}"
                              f" | {_fmt(100 * gc['gci_fine'], 1)} % | {gc['convergence']} |")
             print(gci_lines[-1], flush=True)
