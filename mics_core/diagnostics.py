@@ -609,7 +609,7 @@ def detect_events(series: Mapping[str, np.ndarray], rule=None, *, hysteresis=0.0
     Returns
     -------
     dict
-        {"t_D", "t_D_star", "t_C1", "t_C2"} (EVENT_NAMES) in seconds after the forcing starts; NaN
+        {"t_D", "t_D_star", "t_D_torque", "t_C1", "t_C2"} (EVENT_NAMES) in seconds after the forcing starts; NaN
         where the event did not happen.
     """
     threshold = float(getattr(rule, "rotation_threshold", 1.0)) if rule is not None else 1.0
@@ -620,6 +620,9 @@ def detect_events(series: Mapping[str, np.ndarray], rule=None, *, hysteresis=0.0
     return {
         "t_D": upward_zero_crossing(t, series["rolling_criterion"], hysteresis, min_duration),
         "t_D_star": upward_zero_crossing(t, series["rolling_criterion_equilibrium"], hysteresis, min_duration),
+        # the moment balance including the fluid torque (an addition to the paper's eq. 17)
+        "t_D_torque": (upward_zero_crossing(t, series["rolling_criterion_with_torque"], hysteresis, min_duration)
+                       if "rolling_criterion_with_torque" in series else float("nan")),
         "t_C1": rolling_onset(t, rot, up, threshold, contact_tolerance),
         "t_C2": release(t, rot, up, down, threshold, contact_tolerance, release_hold_steps),
     }

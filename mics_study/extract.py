@@ -38,12 +38,15 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from mics_core.cases.incipient_motion import EVENT_NAMES
+
 GCI_SAFETY_FACTOR = 1.25
 
-EVENT_UNITS = {"t_D": "s", "t_D_star": "s", "t_C1": "s", "t_C2": "s"}
+EVENT_UNITS = {name: "s" for name in EVENT_NAMES}
 EVENT_DESCRIPTIONS = {
     "t_D": "first upward zero crossing of the rolling criterion D (eq. 17)",
     "t_D_star": "first upward zero crossing of the equilibrium-drag rolling criterion D* (eq. 16-17)",
+    "t_D_torque": "first upward zero crossing of D_m = D - 2 m_f/d (moment balance including the fluid torque)",
     "t_C1": "rolling onset C1 (rotation about the downstream pivot above the threshold, upstream contact open)",
     "t_C2": "release C2 (no contact with any bed disc after C1)",
 }

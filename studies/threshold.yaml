@@ -1,7 +1,11 @@
 # Threshold study: the paper's incipient-motion case (Ushijima et al., SPEC §8) swept over the
 # pressure-drop ratio, the grain (diameter and specific gravity, zipped as two grains) and the
 # resolution (three values, for a Richardson/GCI estimate of the onset time).
-# 2 ratios × 2 grains × 3 resolutions = 12 cases, sized for a few minutes on 2 cores.
+# 4 ratios × 2 grains × 3 resolutions = 24 cases, sized for a few minutes on 2 cores. The ratios
+# bracket the rolling threshold for the 0.4 s forcing horizon: at r = 0.15 the disc stays in its
+# pocket for all 2000 steps, at r = 0.25 it rolls after ≈ 9 √(d/g). (The flow keeps accelerating
+# under a constant ΔP, so the threshold depends on the horizon: studies/threshold_search.yaml finds
+# r ≈ 0.41–0.43 for 0.15 s.)
 #   mics-study run studies/threshold.yaml && mics-study report runs/threshold
 name: threshold
 description: Onset of rolling against the forcing, grain and resolution.
@@ -14,7 +18,7 @@ sweep:
   mode: product
   axes:
     - path: pressure_drop_ratio # r = ΔP/(ρ_s g d) [1]; paper 1.02
-      values: [0.7, 1.02]
+      values: [0.15, 0.25, 0.5, 1.02]
     - path: particle_diameter   # d [m]
       values: [0.01, 0.008]
       group: grain
@@ -22,7 +26,7 @@ sweep:
       values: [2.5, 2.65]
       group: grain
     - path: cells_per_diameter  # d/Δx
-      values: [8, 10, 12]
+      values: [8, 12, 16]
 execution:
   jobs: 2
   backend: loky

@@ -59,7 +59,7 @@ def _is_png(path):
 
 def test_figures_4_to_6_from_synthetic_data(tmp_path):
     series = _series()
-    events = {"t_D": 0.1, "t_D_star": 0.3, "t_C1": 0.12, "t_C2": 0.25}
+    events = {"t_D": 0.1, "t_D_star": 0.3, "t_D_torque": 0.09, "t_C1": 0.12, "t_C2": 0.25}
     snapshot, _ = _snapshot()
     p4 = figures.figure_4(snapshot, tmp_path / "f4.png", diameter=D, gravity=G, vector_stride=2)
     p5 = figures.figure_5(series, events, tmp_path / "f5.png")
@@ -71,7 +71,7 @@ def test_figures_4_to_6_from_synthetic_data(tmp_path):
 def test_make_figures_from_stored_run(tmp_path):
     snapshot, grid = _snapshot()
     series = _series()
-    events = {"t_D": 0.1, "t_D_star": float("nan"), "t_C1": 0.12, "t_C2": float("nan")}
+    events = {"t_D": 0.1, "t_D_star": float("nan"), "t_D_torque": 0.09, "t_C1": 0.12, "t_C2": float("nan")}
     fields = {name: snapshot.get(name, np.zeros(grid.shape)) for name in io.SNAPSHOT_FIELDS}
     with io.RunWriter(tmp_path / "run.h5", IncipientMotionCase(), grid=grid, particle_diameters=np.full(7, D)) as out:
         out.append_snapshot(0.1, 500, fields, particle_positions=snapshot["particle_position"])

@@ -105,3 +105,13 @@ def test_text_progress_reports_phases_and_an_eta():
     lines = stream.getvalue().splitlines()
     assert any(line.startswith("settling ") for line in lines)
     assert lines[-1].startswith("forcing 10/10 (100 %)") and "ETA" in lines[-1]
+
+
+def test_moment_balance_with_fluid_torque_is_recorded(paper):
+    ts, setup = paper.time_series, paper.setup
+    d = paper.case.particle_diameter
+    expected = ts["rolling_criterion"] - 2.0 * ts["fluid_torque"] / (d * setup.submerged_weight)
+    np.testing.assert_allclose(ts["rolling_criterion_with_torque"], expected, rtol=0, atol=1e-15)
+    # the shear flow over the disc turns it in the rolling (clockwise) direction once forced
+    assert np.median(ts["fluid_torque"][1:]) < 0
+    assert paper.events["t_D_torque"] <= paper.events["t_C1"]

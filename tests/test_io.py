@@ -34,7 +34,7 @@ def _fields(grid, seed):
 
 def _write_run(path, grid, case, snapshots=3):
     series = _series()
-    events = {"t_D": 0.01, "t_D_star": float("nan"), "t_C1": 0.012, "t_C2": 0.02}
+    events = {"t_D": 0.01, "t_D_star": float("nan"), "t_D_torque": 0.009, "t_C1": 0.012, "t_C2": 0.02}
     stats = dg.onset_statistics(series, events)
     fields = [_fields(grid, k) for k in range(snapshots)]
     positions = [np.random.default_rng(10 + k).random((7, 2)) for k in range(snapshots)]

@@ -109,7 +109,7 @@ def _series(case) -> tuple[dict, dict, dict]:
         "position_x": np.full_like(time_, 3.0 * d), "position_y": np.full_like(time_, 1.37 * d),
         "max_courant": u_ref * dt * case.cells_per_diameter / d,
     })
-    events = {"t_D": 0.8 * t_c1, "t_D_star": 2.5 * t_c1, "t_C1": t_c1, "t_C2": 1.5 * t_c1}
+    events = {"t_D": 0.8 * t_c1, "t_D_star": 2.5 * t_c1, "t_D_torque": 0.7 * t_c1, "t_C1": t_c1, "t_C2": 1.5 * t_c1}
     assert set(events) == set(EVENT_NAMES)
     at = (lambda values: float(np.interp(t_c1, time_, values))) if math.isfinite(t_c1) else (lambda values: math.nan)
     statistics = {

@@ -116,6 +116,8 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "lift_normalised": "1 (F_L/|F_G|)",
     "rolling_criterion": "1 (D/|F_G|)",  # D = F_D cos α + (F_L − F_G) sin α, eq. (17)
     "rolling_criterion_equilibrium": "1 (D*/|F_G|)",  # D* with F_D* from eq. (16)
+    "fluid_torque": "N",  # m_f of eq. (14) on the mobile disc, counter-clockwise positive (per metre of span)
+    "rolling_criterion_with_torque": "1 (D_m/|F_G|)",  # D_m = D − 2 m_f/d: the moment balance including m_f
     "equilibrium_drag": "N/m",  # F_D*
     "gamma": "1",  # F_D*/F_D (NaN where |F_D| is below the threshold)
     "reference_velocity": "m/s",  # U_ref
@@ -139,7 +141,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "max_courant": "1",
 }
 
-EVENT_NAMES: tuple[str, ...] = ("t_D", "t_D_star", "t_C1", "t_C2")
+EVENT_NAMES: tuple[str, ...] = ("t_D", "t_D_star", "t_D_torque", "t_C1", "t_C2")
 """Event times [s] after the forcing starts; NaN when the event did not happen in the run."""
 
 
@@ -305,7 +307,8 @@ class IncipientMotionResult:
     settling : phase 1 outcome.
     time_series : one row per forcing step (row 0 = the settled state at t = 0), keys and units in
         :data:`TIME_SERIES_UNITS`.
-    events : {t_D, t_D_star, t_C1, t_C2} [s] after the forcing starts (NaN if not reached).
+    events : {t_D, t_D_star, t_D_torque, t_C1, t_C2} [s] after the forcing starts (NaN if not
+        reached); t_D_torque is the upward zero crossing of D_m = D − 2 m_f/d.
     statistics : γ statistics and the onset state (:class:`mics_core.diagnostics.OnsetStatistics`).
     output_path : the HDF5 file written (None if no output was asked for).
     state, particles : the final flow state and particles, for inspection.
@@ -362,7 +365,10 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     Per-row definitions [choice]: the pivot is the downstream pocket disc; α in D is the pivot angle
     of the *settled* state (D is a static criterion); ``pivot_angle`` is its current value and
     ``rotation_about_pivot`` = α(0) − α(t), positive when the disc rolls downstream. U_ref per
-    ``case.reference_velocity``. The bed shear stress is the domain momentum budget
+    ``case.reference_velocity``. D (eq. 17) has only the forces through the centre; the extra column
+    ``rolling_criterion_with_torque`` D_m = D − 2 m_f/d adds the fluid torque m_f of eq. (14), which
+    a shear flow exerts in the rolling direction (a disc can roll with D < 0 but D_m > 0). The bed
+    shear stress is the domain momentum budget
     τ_b = (ΔP H − dP_x/dt)/L (:func:`mics_core.diagnostics.bed_shear_stress_momentum_budget`).
 
     Every step is guarded (Courant number, finite values, pressure convergence): a violation raises a
@@ -419,13 +425,15 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
 
     def record(report: CoupledStepReport) -> None:
         drag, lift = (float(v) for v in report.forces.fluid_force[m])
+        torque = float(report.forces.fluid_torque[m])
         centre = particles.position[m]
         u_ref = float(_diag.reference_velocity(state.velocity, grid, centre, d, case.reference_velocity))
         alpha = float(_diag.pivot_angle(centre, pivot, period))
         contacts = report.contacts.contacts
         fluid_report = report.fluid
         values = {
-            "step": state.step, "time": state.time, "drag": drag, "lift": lift, "submerged_weight": weight,
+            "step": state.step, "time": state.time, "drag": drag, "lift": lift, "fluid_torque": torque,
+            "submerged_weight": weight,
             "reference_velocity": u_ref,
             "support_force_upstream": contacts.normal_force_between(m, up),
             "support_force_downstream": contacts.normal_force_between(m, down),
@@ -496,6 +504,9 @@ def _finish_series(rows: dict, case: IncipientMotionCase, setup: IncipientMotion
     series.update(_diag.rolling_columns(series["drag"], series["lift"], series["reference_velocity"], alpha0,
                                         setup.submerged_weight, d, case.fluid_density, case.kinematic_viscosity,
                                         case.onset.gamma_min_drag_fraction))
+    # moment balance about the pivot including the fluid torque (not in the paper's eq. 17): the
+    # clockwise moment of F_D, F_L, F_G about the contact point is (d/2)·D, that of m_f is −m_f
+    series["rolling_criterion_with_torque"] = series["rolling_criterion"] - 2.0 * series["fluid_torque"] / (d * setup.submerged_weight)
     series["time_normalised"] = series["time"] / setup.time_scale
     if series["time"].size >= 2:
         tau = _diag.bed_shear_stress_momentum_budget(series["time"], series["momentum_x"], setup.pressure_drop,
