@@ -5,7 +5,7 @@
    Δt = 2e-4 s with the default contact parameters (7 sub-steps per step).
 2. Scaling of the candidate search: cell lists vs all pairs for growing N.
 
-Run: ``/work/venv/bin/python benchmarks/contacts.py``
+Run: ``python benchmarks/contacts.py``
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Cost of the pressure solve: Bi-CGSTAB with each preconditioner on 48×40, 96×80, 192×160.
 
-    /work/venv/bin/python benchmarks/pressure_solver.py [--repeats N]
+    python benchmarks/pressure_solver.py [--repeats N]
 
 Density field: water (1000 kg/m³) holding eight discs of 2500 kg/m³ (density ratio 2.5), periodic
 channel (periodic x, no-slip floor and lid), domain 60 mm × 50 mm. Prints, per grid and

@@ -1,6 +1,6 @@
 """DEM contacts and rigid-body integration without fluid (mics_core.contacts; SPEC §6).
 
-Closed forms from /work/shared/reference/README.md (DEM section).
+Closed forms from the project reference data (shared/reference/README.md, DEM section).
 """
 
 from __future__ import annotations
