@@ -320,10 +320,7 @@ def impose_rigid_faces(offsets, cell_index, fraction, offset, particle_velocity,
     scratch (increment is left zero)."""
     n = offsets.shape[0] - 1
     total = offsets[n]
-    for e in range(total):
-        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
-    for e in range(total):
-        fraction_sum[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+    accumulate_fraction(offsets, cell_index, fraction, fraction_sum)
     for k in range(n):
         vx = particle_velocity[k, 0]
         vy = particle_velocity[k, 1]
@@ -387,10 +384,7 @@ def momentum_exchange(offsets, cell_index, fraction, offset, particle_velocity, 
     w_kc = α_kc σ_k (the weight eq. 15 uses). velocity, density: padded, before imposition."""
     n = offsets.shape[0] - 1
     total = offsets[n]
-    for e in range(total):
-        fraction_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
-    for e in range(total):
-        fraction_sum[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+    accumulate_fraction(offsets, cell_index, fraction, fraction_sum)
     for k in range(n):
         vx = particle_velocity[k, 0]
         vy = particle_velocity[k, 1]
