@@ -35,6 +35,26 @@ Momentum-exchange force (SPEC §8a, a diagnostic reported every step)
 
 Coupling scheme (:class:`CouplingScheme`)
     ``EXPLICIT`` (default) is the paper's order above and is unchanged.
+
+    ``RIGID_PREDICTOR`` (an option, not the paper's): the rigid motion is imposed on the *predicted*
+    field before the pressure solve, so that C-HSMAC sees the particles as (nearly) rigid within the
+    step instead of as heavy fluid:
+
+    1.  predictor and faces as in steps 1–2 → u*, û⁰;
+    1b. u*_c ← (1 − α_c) u*_c + Σ_k α_kc Ũ_k(x_c), and the faces likewise (the step-8 operators), with the
+        predicted rigid motion Ũ_k = (v_kⁿ, ω_kⁿ) (zero for fixed particles); the momentum this removes,
+        P*_k = Σ_c w_kc ΔV (u*_c − Ũ_k(x_c)), w_kc = (α_c/s_c) α_kc ρ_c, is recorded;
+    3–4. C-HSMAC and PG on the imposed field → u_f^{n+1}, p^{n+1};
+    5.  fluid force = momentum exchange, f_k = [P*_k + Σ_c w_kc ΔV (u_f,c^{n+1} − Ũ_k(x_c))] / Δt — the
+        momentum the grid loses to the particle in the step (1b plus step 8 with Ũ), torque likewise. In a
+        partially covered cell u*_imposed − Ũ = (1 − α)(u* − Ũ), so the two terms do not overlap. For a
+        fixed particle this is exactly the momentum the two impositions remove per unit time;
+    6–8. as in the explicit order (DEM, geometry and step 8 unchanged). With ``GravityPlacement.GRID`` the
+        exchange contains Δt ā_F; its grid-weighted integral Σ_c w_kc ΔV ā_F,c is reported as the body force
+        and subtracted from the exchange, so ``fluid_force`` stays the surface-force part.
+
+    ``ParticleForces.fluid_force`` then holds this momentum-exchange force; ``momentum_exchange_force``
+    holds the same numbers.
 """
 
 from __future__ import annotations
@@ -58,9 +78,12 @@ class CouplingScheme(Enum):
 
     EXPLICIT (default): the paper's order, SPEC §3 steps 1–8 (fluid step on the mixture, eq. 15, motion,
     geometry, rigid averaging).
+    RIGID_PREDICTOR: predicted rigid motion imposed on u* before the pressure solve, force from the
+    momentum exchange (module docstring).
     """
 
     EXPLICIT = "explicit"
+    RIGID_PREDICTOR = "rigid_predictor"
 
 
 @dataclass(frozen=True)
@@ -132,6 +155,9 @@ def coupled_step(state: FlowState, particles: ParticleSet, contact_state: _conta
     ``scheme`` selects the coupling order (:class:`CouplingScheme`, default the paper's).
     Raises nothing about divergence: the caller's guards judge the report (as for the fluid step).
     """
+    if scheme is CouplingScheme.RIGID_PREDICTOR:
+        return _rigid_predictor_step(state, particles, contact_state, grid, boundaries, fluid, settings,
+                                     contact_parameters, workspace)
     if scheme is not CouplingScheme.EXPLICIT:
         raise ValueError(f"unknown coupling scheme {scheme!r}; valid: {[s.value for s in CouplingScheme]}")
     ws = workspace
@@ -157,6 +183,66 @@ def coupled_step(state: FlowState, particles: ParticleSet, contact_state: _conta
                                        fluid_torque + ws.body_torque, dt, contact_parameters, grid, boundaries)
     # steps 7–8
     place_particles(state, particles, fluid, ws)
+    forces = ParticleForces(fluid_force, fluid_torque, ws.body_force.copy(),
+                            contact_report.contact_force, contact_report.contact_torque)
+    return CoupledStepReport(fluid_report, contact_report, forces, exchange, exchange_torque)
+
+
+def _rigid_predictor_step(state: FlowState, particles: ParticleSet, contact_state: _contacts.ContactState, grid: Grid,
+                          boundaries: BoundaryConditions, fluid: FluidProperties, settings: SolverSettings,
+                          contact_parameters: ContactParameters, workspace: CoupledWorkspace) -> CoupledStepReport:
+    """``CouplingScheme.RIGID_PREDICTOR`` (module docstring): imposition on u* before C-HSMAC."""
+    from . import pressure as _pressure
+    from .grid import GHOST
+    from .kernels.fluid_kernels import courant_and_finite
+    from .step import correct, predict
+
+    ws = workspace
+    fws = ws.fluid
+    fws.update(boundaries)
+    dt = settings.time_step
+    predict(state, grid, boundaries, fluid, settings, fws)  # steps 1–2: u* in fws.predicted, û⁰ in state
+    # 1b: momentum removed by imposing the predicted rigid motion (Ũ = current v, ω), then impose it
+    removed, removed_torque = _particles.rigid_momentum_exchange(ws.coverage, particles, fws.predicted, state.density)
+    _particles.impose_rigid_motion(ws.coverage, particles, fws.predicted)
+    _particles.impose_rigid_face_velocity(ws.coverage, particles, state.face_velocity)
+    fws.ghosts.velocity.fill(fws.predicted)
+    pr = _pressure.project(state.face_velocity, state.pressure, fws.beta, grid, boundaries, dt, settings.pressure,
+                           fws.pressure_workspace(settings.pressure.preconditioner))  # step 3
+    correct(state, grid, boundaries, settings, fws)  # step 4
+    state.time += dt
+    state.step += 1
+    cmax, finite = courant_and_finite(state.velocity, state.pressure, GHOST, grid.nx, grid.ny, dt / grid.dx, dt / grid.dy)
+    fluid_report = StepReport(state.step, state.time, pr.outer_iterations, pr.inner_iterations, pr.max_divergence,
+                              pr.converged, cmax, finite)
+    # step 5: momentum the particle's cells lost in this step: P* (step 1b) + Σ w (u_f^{n+1} − Ũ) (what step 8
+    # removes when Ũ is kept); in partially covered cells u*_imposed − Ũ = (1 − α)(u* − Ũ), so P* is not
+    # contained in the second term and both are needed.
+    exchange, exchange_torque = _particles.rigid_momentum_exchange(ws.coverage, particles, state.velocity,
+                                                                   state.density)
+    exchange += removed
+    exchange_torque += removed_torque
+    exchange /= dt
+    exchange_torque /= dt
+    # step 6: body force by placement. With gravity on the grid, u_f already holds Δt ā_F: its grid-weighted
+    # integral Σ w ā_F is the body force and is taken out of the exchange, which keeps the surface forces.
+    if settings.gravity_placement is GravityPlacement.PARTICLE_EQUATION:
+        ws.body_force[...] = _particles.submerged_weight(particles, fluid.density, fluid.gravity)
+        ws.body_torque.fill(0.0)
+    else:
+        still = particles.copy()
+        still.velocity[...] = 0.0
+        still.angular_velocity[...] = 0.0
+        body, body_torque = _particles.rigid_momentum_exchange(ws.coverage, still, grid.pad(fws.body_acceleration),
+                                                               state.density)
+        ws.body_force[...] = body
+        ws.body_torque[...] = body_torque
+        exchange -= body
+        exchange_torque -= body_torque
+    fluid_force, fluid_torque = exchange.copy(), exchange_torque.copy()
+    contact_report = _contacts.advance(particles, contact_state, fluid_force + ws.body_force,
+                                       fluid_torque + ws.body_torque, dt, contact_parameters, grid, boundaries)
+    place_particles(state, particles, fluid, ws)  # steps 7–8
     forces = ParticleForces(fluid_force, fluid_torque, ws.body_force.copy(),
                             contact_report.contact_force, contact_report.contact_torque)
     return CoupledStepReport(fluid_report, contact_report, forces, exchange, exchange_torque)

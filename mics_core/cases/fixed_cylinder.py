@@ -1,0 +1,441 @@
+"""Fixed circular cylinder in a uniform stream: drag, lift and shedding (the paper's Fig. 1).
+
+A disc of diameter d is held fixed (``ParticleSet.fixed``) in a uniform stream U. The fluid force on it
+is eq. (15) of the paper, evaluated by the coupled step (:func:`mics_core.coupling.coupled_step`,
+SPEC.md §3 steps 5–8); with no mobile particle the DEM part is trivial. Reported, per step:
+
+    C_d = 2 F_x / (ρ_f U² d),     C_l = 2 F_y / (ρ_f U² d),     Re = U d / ν,
+
+F per metre of span [N/m]. For unsteady runs the Strouhal number St = f d / U is taken from the lift
+signal over the averaging window: f = 1 / (mean period between upward zero crossings of C_l − ⟨C_l⟩),
+the periods from linearly interpolated crossing times (an FFT peak is reported alongside as a check).
+The blockage ratio is d / H.
+
+Set-up [choices]
+    * x_low: velocity inlet, uniform U. x_high: outflow (zero gradient, p' = 0).
+    * y_low, y_high: **free-slip walls**. For a cylinder on the centre line, free-slip walls at ±H/2 are the
+      mirror-image equivalent of a cylinder row periodic in y with spacing H (identical for symmetric
+      steady flow), so the blockage d/H means the same thing in both; free-slip walls keep the pressure
+      problem non-singular with the Dirichlet outflow and do not let a shedding wake re-enter at the
+      other side. Either way the wall boundary layer is absent, so U stays the free-stream speed.
+    * The cylinder centre is ``upstream`` diameters from the inlet and at mid-height, shifted by
+      ``centre_offset`` (in cells) so that it is not on a grid symmetry line unless asked.
+    * Start from uniform flow u = U everywhere (then the rigid imposition sets u = 0 inside the disc;
+      the first projection removes the impulsive start's divergence). An optional transverse
+      perturbation v = ε U exp(−r²/d²) centred 1.5 d behind the cylinder, applied once at t = 0,
+      triggers vortex shedding in unsteady runs without waiting for round-off to break the symmetry.
+    * Time step Δt = min(C Δx / U, κ Δx² / ν) — the Courant limit of the QSI advection and the explicit
+      viscous limit of the Euler predictor. **The two limits interact**: the predictor is additive,
+      u* = uⁿ + Δt (A + V), so its von Neumann amplification is G = G_QSI,x G_QSI,y − 4κ (sin²(θ_x/2) +
+      sin²(θ_y/2)), not a product. Measured numerically (θ scanned, 2D), the largest stable κ is
+      0.25 / 0.21 / 0.155 / 0.125 / 0.06 at local Courant numbers c_x = 0 / 0.2 / 0.4 / 0.5 / 0.7 (c_y = 0),
+      and 0.12 at c_x = 0.5, c_y = 0.2; a pure-diffusion κ = ¼ is stable only at c = 0. With κ = 0.2 and
+      C = 0.4 the run indeed blows up within 10 steps (Re = 20, 10 cells per d). Defaults C = 0.3
+      (local c ≲ 0.45 with the ≈ 1.5 U peak speed beside the cylinder) and κ = 0.1 sit inside the stable
+      region. (κ = 0.2 at Re = 1–5, local c ≲ 0.15, still blew up within 30 steps with the cylinder in
+      place, although the linear analysis of the pure fluid allows it: the rigid imposition and the
+      variable-density viscous term tighten the limit; keep κ ≤ 0.1.)
+      At Re ≲ 60 with 20 cells per diameter the viscous limit is the smaller one. An explicit
+      ``time_step`` overrides both (the Courant guard still runs every step).
+    * Force variants (SPEC §8a), computed every step side by side:
+        - ``drag`` / ``lift`` — the coupled step's fluid force: eq. (15), f = Σ_c α_c σ ΔV a_c, with the
+          paper's order (with ``CouplingScheme.RIGID_PREDICTOR`` it is that scheme's momentum exchange);
+        - ``momentum_exchange`` — the momentum the rigid-motion step (step 8) removes from the grid
+          in the cylinder's cells, per unit time: F = P / Δt with P = Σ_c α_c ρ_c ΔV (u_f,c − 0) taken from
+          u_f^{n+1} before imposition (:func:`mics_core.particles.rigid_momentum_exchange`), plus the
+          change of the particle's own momentum (zero for a fixed particle);
+        - ``drag_control_volume`` — the steady momentum balance of boxes around the cylinder at the end of
+          the run (:func:`control_volume_force`), independent of how the particle is represented.
+      Measured (docs/validation_drag.md): the momentum exchange agrees with the control-volume balance
+      within 0.1–3 %, eq. (15) is 10–15 % lower at 10–20 cells per d.
+
+Sources: Dennis & Chang (1970), Fornberg (1980) (steady C_d), White (1991) fit C_d ≈ 1 + 10 Re^(−2/3)
+(paper eq. 16), Williamson (1988) St(Re) = −3.3265/Re + 0.1816 + 1.6e−4 Re.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..boundary import BoundaryConditions, Side
+from ..contacts import ContactState
+from ..coupling import CouplingScheme, CoupledWorkspace, coupled_step, place_particles
+from ..grid import GHOST, Grid
+from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
+from ..particles import rigid_momentum_exchange
+from ..simulation import CourantLimitExceeded, NonFiniteState, PressureNotConverged
+from ..state import FlowState, ParticleSet
+
+
+@dataclass(frozen=True)
+class FixedCylinderCase:
+    """Definition of one fixed-cylinder run. SI units unless stated.
+
+    Parameters
+    ----------
+    reynolds : float
+        Re = U d / ν (sets U from d and ν).
+    cells_per_diameter : int
+        d / Δx (Δx = Δy).
+    upstream, downstream, height : float
+        Inlet-to-centre distance, centre-to-outflow distance and domain height H, in diameters.
+    density_ratio : float
+        σ / ρ_f of the cylinder (its density on the grid; the cylinder does not move).
+    courant_number : float
+        C in Δt = C Δx / U (default 0.3; the local maximum speed near the cylinder is ≈ 1.5 U).
+    viscous_number : float
+        κ in Δt ≤ κ Δx² / ν (default 0.1, see the module docstring: the predictor adds the advection
+        and viscous increments, so the two limits are not independent).
+    time_step : float or None
+        Δt [s]; None (default) = min of the two limits above.
+    duration : float
+        Run length in convective times d / U.
+    averaging_window : float
+        Length of the averaging window at the end of the run, in convective times d / U.
+    diameter : float
+        d [m] (default 0.01).
+    fluid : FluidProperties
+        ρ_f, ν (gravity is not used: the cylinder is held and the fluid has uniform density).
+    initial_perturbation : float
+        ε: a one-off transverse velocity ε U exp(−r²/d²) behind the cylinder at t = 0 (default 0).
+    centre_offset : tuple of float
+        Shift of the cylinder centre from (upstream d, H/2), in cells (default (0.25, 0.1)).
+    coupling_scheme : CouplingScheme
+        Order of the coupled step (default the paper's explicit order).
+    divergence_tolerance : float
+        C-HSMAC tolerance D₀ in units of U/Δx (default 1e-6), used when ``pressure`` is None.
+    pressure : PressureSettings or None
+        Full C-HSMAC settings (overrides ``divergence_tolerance``); None = defaults with D₀ as above.
+    """
+
+    reynolds: float = 20.0
+    cells_per_diameter: int = 20
+    upstream: float = 8.0
+    downstream: float = 16.0
+    height: float = 16.0
+    density_ratio: float = 2.5
+    courant_number: float = 0.3
+    viscous_number: float = 0.1
+    time_step: float | None = None
+    duration: float = 40.0
+    averaging_window: float = 10.0
+    diameter: float = 0.01
+    fluid: FluidProperties = field(default_factory=FluidProperties)
+    initial_perturbation: float = 0.0
+    centre_offset: tuple[float, float] = (0.25, 0.1)
+    coupling_scheme: CouplingScheme = CouplingScheme.EXPLICIT
+    divergence_tolerance: float = 1.0e-6
+    pressure: PressureSettings | None = None
+
+    def __post_init__(self) -> None:
+        if not self.reynolds > 0:
+            raise ValueError(f"reynolds must be positive, got {self.reynolds}")
+        if self.cells_per_diameter < 2:
+            raise ValueError(f"cells_per_diameter must be at least 2, got {self.cells_per_diameter}")
+        if min(self.upstream, self.downstream) <= 0.5 or self.height <= 1.0:
+            raise ValueError("the cylinder must fit inside the domain (upstream, downstream > 0.5 d, height > 1 d)")
+        if not 0 < self.averaging_window <= self.duration:
+            raise ValueError("averaging_window must lie in (0, duration]")
+
+    # -- derived scales ----------------------------------------------------------------------
+    @property
+    def velocity(self) -> float:
+        """Free-stream speed U = Re ν / d [m/s]."""
+        return self.reynolds * self.fluid.kinematic_viscosity / self.diameter
+
+    @property
+    def spacing(self) -> float:
+        """Δx = Δy = d / cells_per_diameter [m]."""
+        return self.diameter / self.cells_per_diameter
+
+    @property
+    def convective_time(self) -> float:
+        """d / U [s]."""
+        return self.diameter / self.velocity
+
+    @property
+    def blockage(self) -> float:
+        """d / H."""
+        return 1.0 / self.height
+
+    def time_step_limits(self) -> tuple[float, float]:
+        """(C Δx / U, κ Δx² / ν) [s]."""
+        h = self.spacing
+        return self.courant_number * h / self.velocity, self.viscous_number * h * h / self.fluid.kinematic_viscosity
+
+    def resolved_time_step(self) -> float:
+        """Δt [s]: ``time_step`` if given, else the smaller of the Courant and viscous limits."""
+        return self.time_step if self.time_step is not None else min(self.time_step_limits())
+
+    def steps(self) -> int:
+        """Number of steps to cover ``duration`` convective times."""
+        return int(math.ceil(self.duration * self.convective_time / self.resolved_time_step() - 1e-9))
+
+
+@dataclass(frozen=True)
+class FixedCylinderResult:
+    """What :func:`run` reports. Coefficients per step are arrays over steps 1 … N.
+
+    Attributes
+    ----------
+    case : FixedCylinderCase
+    time : ndarray
+        t / (d/U) after each step.
+    drag_coefficient, lift_coefficient : ndarray
+        C_d, C_l from eq. (15) per step.
+    drag_coefficient_momentum_exchange, lift_coefficient_momentum_exchange : ndarray
+        The same from the momentum removed by the rigid-motion step (SPEC §8a).
+    mean_drag, mean_lift : float
+        Means of C_d, C_l over the averaging window (eq. 15).
+    mean_drag_momentum_exchange : float
+        Mean of the momentum-exchange C_d over the window.
+    drag_drift : float
+        Relative change of C_d over the window, (mean of its last half − mean of its first half)/mean —
+        how far from steady (or stationary) the run still is.
+    lift_amplitude : float
+        (max − min)/2 of C_l over the window.
+    strouhal, strouhal_fft : float
+        St = f d / U from zero crossings and from the FFT peak of C_l over the window (NaN if fewer
+        than two periods or if the lift amplitude is below 1e-3).
+    blockage : float
+        d / H.
+    time_step : float
+        Δt [s]. steps : int. cells : int (nx·ny). wall_time : float [s].
+    grid : Grid
+    max_pressure_iterations : int
+        Largest C-HSMAC outer iteration count of the run.
+    drag_control_volume : dict
+        C_d of the final state from the momentum balance of square boxes around the cylinder
+        (:func:`control_volume_force`), keyed by the box half-width in diameters (1, 2, 3); meaningful for
+        steady runs only.
+    """
+
+    case: FixedCylinderCase
+    time: np.ndarray
+    drag_coefficient: np.ndarray
+    lift_coefficient: np.ndarray
+    drag_coefficient_momentum_exchange: np.ndarray
+    lift_coefficient_momentum_exchange: np.ndarray
+    mean_drag: float
+    mean_lift: float
+    mean_drag_momentum_exchange: float
+    drag_drift: float
+    lift_amplitude: float
+    strouhal: float
+    strouhal_fft: float
+    blockage: float
+    time_step: float
+    steps: int
+    cells: int
+    wall_time: float
+    grid: Grid
+    max_pressure_iterations: int
+    drag_control_volume: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """Scalars as a flat dict (for tables)."""
+        c = self.case
+        return dict(reynolds=c.reynolds, cells_per_diameter=c.cells_per_diameter, upstream=c.upstream,
+                    downstream=c.downstream, height=c.height, density_ratio=c.density_ratio,
+                    scheme=c.coupling_scheme.value, drag=self.mean_drag, lift=self.mean_lift,
+                    drag_momentum_exchange=self.mean_drag_momentum_exchange, drag_drift=self.drag_drift,
+                    lift_amplitude=self.lift_amplitude, strouhal=self.strouhal, strouhal_fft=self.strouhal_fft,
+                    blockage=self.blockage, time_step=self.time_step, steps=self.steps, cells=self.cells,
+                    wall_time=self.wall_time,
+                    **{f"drag_control_volume_{k:g}d": v for k, v in self.drag_control_volume.items()})
+
+
+def white_drag(reynolds):
+    """White (1991) fit, paper eq. (16): C_d ≈ 1 + 10 Re^(−2/3)."""
+    return 1.0 + 10.0 * np.asarray(reynolds, dtype=float) ** (-2.0 / 3.0)
+
+
+def williamson_strouhal(reynolds):
+    """Williamson (1988) parallel-shedding fit St = −3.3265/Re + 0.1816 + 1.6e−4 Re (49 < Re < 180)."""
+    re = np.asarray(reynolds, dtype=float)
+    return -3.3265 / re + 0.1816 + 1.6e-4 * re
+
+
+@dataclass
+class FixedCylinderSetup:
+    """Grid, boundaries, initial state and the one fixed particle of a case (built by :func:`build`)."""
+
+    case: FixedCylinderCase
+    grid: Grid
+    boundaries: BoundaryConditions
+    state: FlowState
+    particles: ParticleSet
+    settings: SolverSettings
+    fluid: FluidProperties
+
+
+def build(case: FixedCylinderCase) -> FixedCylinderSetup:
+    """Grid, boundaries, uniform-flow state and the fixed cylinder for ``case`` (not yet imposed)."""
+    d, h = case.diameter, case.spacing
+    nx = int(round((case.upstream + case.downstream) * case.cells_per_diameter))
+    ny = int(round(case.height * case.cells_per_diameter))
+    grid = Grid(nx, ny, nx * h, ny * h)
+    U = case.velocity
+    boundaries = BoundaryConditions(Side.inlet(U), Side.outflow(), Side.free_slip(), Side.free_slip())
+    fluid = case.fluid
+    state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
+    state.velocity[0][...] = U
+    state.face_velocity[0, :, : ny] = U
+    centre = (case.upstream * d + case.centre_offset[0] * h, 0.5 * ny * h + case.centre_offset[1] * h)
+    if case.initial_perturbation:
+        X, Y = grid.centre_mesh()
+        r2 = ((X - centre[0] - 1.5 * d) ** 2 + (Y - centre[1]) ** 2) / d**2
+        grid.interior(state.velocity[1])[...] = case.initial_perturbation * U * np.exp(-r2)
+    particles = ParticleSet.from_discs([centre], d, case.density_ratio * fluid.density, fixed=True)
+    dt = case.resolved_time_step()
+    pressure = case.pressure or PressureSettings(divergence_tolerance=case.divergence_tolerance * U / h)
+    settings = SolverSettings(time_step=dt, pressure=pressure)
+    return FixedCylinderSetup(case, grid, boundaries, state, particles, settings, fluid)
+
+
+def control_volume_force(state: FlowState, grid: Grid, centre, half_width: float) -> np.ndarray:
+    """Fluid force [N/m] on whatever lies inside a square box, from the steady momentum balance of the box.
+
+        F_i = ∮ [ −ρ u_i (u·n) − p n_i + τ_ij n_j ] dS,   τ_ij = μ (∂u_i/∂x_j + ∂u_j/∂x_i),
+
+    n the outward normal of the box, evaluated on the lines of cell centres nearest to ``centre`` ±
+    ``half_width`` (trapezoidal rule along each side, central differences for the stresses). It uses the
+    flow only, not the particle representation, so it is an independent check of eq. (15) in steady flow
+    (the unsteady term −d/dt ∫ρu dV is left out: only meaningful once the flow is steady).
+    """
+    g = GHOST
+    dx, dy = grid.dx, grid.dy
+    u, v = state.velocity[0], state.velocity[1]
+    p, rho, mu = state.pressure, state.density, state.viscosity
+    xc, yc = grid.centres(0), grid.centres(1)
+    i0 = int(np.argmin(np.abs(xc - (centre[0] - half_width))))
+    i1 = int(np.argmin(np.abs(xc - (centre[0] + half_width))))
+    j0 = int(np.argmin(np.abs(yc - (centre[1] - half_width))))
+    j1 = int(np.argmin(np.abs(yc - (centre[1] + half_width))))
+
+    def dudx(f, i, j):
+        return (f[i + g + 1, j + g] - f[i + g - 1, j + g]) / (2 * dx)
+
+    def dudy(f, i, j):
+        return (f[i + g, j + g + 1] - f[i + g, j + g - 1]) / (2 * dy)
+
+    force = np.zeros(2)
+    jj = np.arange(j0, j1 + 1)
+    wy = np.full(jj.size, dy)
+    wy[0] = wy[-1] = 0.5 * dy
+    for i, sign in ((i0, -1.0), (i1, 1.0)):  # vertical sides, n = (sign, 0)
+        U, V = u[i + g, jj + g], v[i + g, jj + g]
+        R, P, M = rho[i + g, jj + g], p[i + g, jj + g], mu[i + g, jj + g]
+        txx = 2 * M * dudx(u, i, jj)
+        txy = M * (dudy(u, i, jj) + dudx(v, i, jj))
+        force[0] += np.sum(wy * sign * (-R * U * U - P + txx))
+        force[1] += np.sum(wy * sign * (-R * V * U + txy))
+    ii = np.arange(i0, i1 + 1)
+    wx = np.full(ii.size, dx)
+    wx[0] = wx[-1] = 0.5 * dx
+    for j, sign in ((j0, -1.0), (j1, 1.0)):  # horizontal sides, n = (0, sign)
+        U, V = u[ii + g, j + g], v[ii + g, j + g]
+        R, P, M = rho[ii + g, j + g], p[ii + g, j + g], mu[ii + g, j + g]
+        tyy = 2 * M * dudy(v, ii, j)
+        txy = M * (dudy(u, ii, j) + dudx(v, ii, j))
+        force[0] += np.sum(wx * sign * (-R * U * V + txy))
+        force[1] += np.sum(wx * sign * (-R * V * V - P + tyy))
+    return force
+
+
+def _strouhal(t: np.ndarray, signal: np.ndarray) -> tuple[float, float]:
+    """(St from upward zero crossings, St from the FFT peak) of ``signal`` sampled at convective times ``t``."""
+    if signal.size < 8:
+        return math.nan, math.nan
+    s = signal - signal.mean()
+    if 0.5 * (s.max() - s.min()) < 1e-3:
+        return math.nan, math.nan
+    up = np.nonzero((s[:-1] < 0.0) & (s[1:] >= 0.0))[0]
+    st_cross = math.nan
+    if up.size >= 3:
+        tc = t[up] + (t[up + 1] - t[up]) * (-s[up]) / (s[up + 1] - s[up])
+        st_cross = (up.size - 1) / (tc[-1] - tc[0])
+    dtn = float(np.mean(np.diff(t)))
+    n = 8 * s.size
+    spectrum = np.abs(np.fft.rfft(s * np.hanning(s.size), n=n))
+    freq = np.fft.rfftfreq(n, d=dtn)
+    st_fft = float(freq[1 + np.argmax(spectrum[1:])])
+    return float(st_cross), st_fft
+
+
+def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | None = None) -> FixedCylinderResult:
+    """Run ``case`` and return its :class:`FixedCylinderResult`.
+
+    Parameters
+    ----------
+    case : FixedCylinderCase
+    progress : callable, optional
+        ``progress(step, steps, drag_coefficient)`` after every step.
+
+    Raises
+    ------
+    mics_core.simulation.SimulationDiverged
+        (a subclass) if a step is non-finite, exceeds the Courant limit or C-HSMAC does not converge.
+    """
+    setup = build(case)
+    grid, bcs, state, particles = setup.grid, setup.boundaries, setup.state, setup.particles
+    settings, fluid = setup.settings, setup.fluid
+    ws = CoupledWorkspace(grid, bcs, particles)
+    place_particles(state, particles, fluid, ws)
+    contacts = ContactState.empty()
+    contact_parameters = ContactParameters()
+    dt = settings.time_step
+    steps = case.steps()
+    U, d = case.velocity, case.diameter
+    scale = 2.0 / (fluid.density * U * U * d)
+    drag = np.empty(steps)
+    lift = np.empty(steps)
+    drag_mx = np.empty(steps)
+    lift_mx = np.empty(steps)
+    tn = np.empty(steps)
+    max_outer = 0
+    start = _time.perf_counter()
+    for n in range(steps):
+        report = coupled_step(state, particles, contacts, grid, bcs, fluid, settings, contact_parameters, ws,
+                              scheme=case.coupling_scheme)
+        fr = report.fluid
+        where = f"fixed cylinder Re = {case.reynolds:g}: step {fr.step}, t = {fr.time:.6g} s"
+        if not fr.finite:
+            raise NonFiniteState(f"{where}: non-finite velocity or pressure", fr)
+        if not fr.pressure_converged:
+            raise PressureNotConverged(f"{where}: C-HSMAC stopped at max|div u| = {fr.max_divergence:.4g} 1/s", fr)
+        if fr.max_courant > settings.courant_limit:
+            raise CourantLimitExceeded(f"{where}: Courant number {fr.max_courant:.4g} exceeds "
+                                       f"{settings.courant_limit:.4g} (Δt = {dt:.4g} s)", fr)
+        max_outer = max(max_outer, fr.outer_iterations)
+        f = report.forces.fluid_force[0]
+        drag[n], lift[n] = scale * f[0], scale * f[1]
+        fm = report.momentum_exchange_force[0]
+        drag_mx[n], lift_mx[n] = scale * fm[0], scale * fm[1]
+        tn[n] = state.time / case.convective_time
+        if progress is not None:
+            progress(n + 1, steps, drag[n])
+    wall = _time.perf_counter() - start
+    window = tn >= tn[-1] - case.averaging_window - 1e-9
+    w_drag, w_lift = drag[window], lift[window]
+    half = w_drag.size // 2
+    mean_drag = float(w_drag.mean())
+    drift = float((w_drag[half:].mean() - w_drag[:half].mean()) / mean_drag) if half else math.nan
+    st, st_fft = _strouhal(tn[window], w_lift)
+    cv = {}
+    for half in (1.0, 2.0, 3.0):
+        if half < min(case.upstream, case.downstream, 0.5 * case.height) - 0.5:
+            cv[half] = float(scale * control_volume_force(state, grid, particles.position[0], half * d)[0])
+    return FixedCylinderResult(
+        case=case, time=tn, drag_coefficient=drag, lift_coefficient=lift,
+        drag_coefficient_momentum_exchange=drag_mx, lift_coefficient_momentum_exchange=lift_mx,
+        mean_drag=mean_drag, mean_lift=float(w_lift.mean()), mean_drag_momentum_exchange=float(drag_mx[window].mean()),
+        drag_drift=drift, lift_amplitude=float(0.5 * (w_lift.max() - w_lift.min())), strouhal=st, strouhal_fft=st_fft,
+        blockage=case.blockage, time_step=dt, steps=steps, cells=grid.cells, wall_time=wall, grid=grid,
+        max_pressure_iterations=max_outer, drag_control_volume=cv,
+    )

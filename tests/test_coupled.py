@@ -1,0 +1,137 @@
+"""Coupled step (SPEC.md §3 steps 5–8, mics_core.coupling): rest states, a disc carried by the flow,
+force variants (SPEC §8a) and the fixed cylinder's density independence.
+
+Measured numbers behind the tolerances are in docs/validation_drag.md (regenerate with
+``python validation/coupled_measurements.py``). Fast tests run by default; ``slow`` ones with
+``pytest -m slow``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+
+from coupled_measurements import neutral_disc, resting_disc  # noqa: E402
+
+from mics_core.cases.fixed_cylinder import FixedCylinderCase, run  # noqa: E402
+from mics_core.coupling import CouplingScheme  # noqa: E402
+from mics_core.parameters import GravityPlacement  # noqa: E402
+
+
+# -- a disc resting on fixed discs in still water ------------------------------------------------
+@pytest.mark.parametrize("scheme", list(CouplingScheme))
+def test_resting_disc_particle_equation_gravity_stays_put(scheme):
+    """Default gravity placement: the submerged weight is in eq. (13) only, so a disc resting in its
+    pocket feels (next to) no fluid force and its two contacts carry F_G. Measured: drift ~1e-11 d,
+    fluid force ~1e-9 F_G, spurious speeds ~3e-8 √(g d) (contact micro-vibration only)."""
+    r = resting_disc(GravityPlacement.PARTICLE_EQUATION, time_step=2e-4, settle_time=0.04, hold_steps=1000,
+                     scheme=scheme)
+    assert r["drift"] < 1e-4
+    assert abs(r["fluid"][1]) < 0.01 and abs(r["fluid"][0]) < 0.01
+    assert r["contact"][1] == pytest.approx(1.0, abs=0.01)
+    assert abs(r["contact"][0]) < 0.01
+    assert r["max_speed"] < 1e-5  # spurious velocity, in √(g d)
+
+
+def test_resting_disc_grid_gravity_balance_and_measured_spurious_support():
+    """Gravity on the grid (SPEC §2): the disc still stays put and the forces balance, but part of its
+    weight is carried by the fluid — the known flaw. This test pins the *measured* numbers of the paper's
+    explicit order at 8 cells per d and Δt = 2e-4 s (SPEC §2's MAC probe predicted +0.17 F_G):
+
+    * eq. (15) fluid force F_y = +0.156 F_G upward (the same at Δt = 1e-4 and 5e-5 s);
+    * the grid body force integrated with the eq. (15) weights is −0.949 F_G (partially covered cells
+      carry (1 − ρ_f/ρ_c) g < (1 − ρ_f/σ) g), so the contacts carry only 0.793 F_G.
+
+    If a change moves these numbers, the flaw changed: update docs/validation_drag.md with it.
+    """
+    r = resting_disc(GravityPlacement.GRID, time_step=2e-4, settle_time=0.04, hold_steps=1000)
+    assert r["drift"] < 1e-4
+    # equilibrium: contact + fluid + body = 0 within 1 % of F_G
+    assert r["contact"][1] + r["fluid"][1] + r["body"][1] == pytest.approx(0.0, abs=0.01)
+    assert r["fluid"][1] == pytest.approx(0.156, abs=0.01)
+    assert r["body"][1] == pytest.approx(-0.949, abs=0.005)
+    assert r["contact"][1] == pytest.approx(0.793, abs=0.01)
+
+
+# -- a neutrally buoyant disc in uniform periodic flow -------------------------------------------
+@pytest.mark.parametrize("scheme", list(CouplingScheme))
+def test_neutral_disc_moving_with_the_flow_keeps_moving_with_it(scheme):
+    """σ = ρ_f, fully periodic box, u = U everywhere and v = U: nothing may change (measured to 1e-14)."""
+    r = neutral_disc(start_with_flow=True, steps=300, scheme=scheme)
+    assert r["particle_velocity"][0] == pytest.approx(1.0, abs=1e-6)
+    assert abs(r["particle_velocity"][1]) < 1e-6
+    assert r["fluid_spread"] < 1e-6
+
+
+@pytest.fixture(scope="module", params=list(CouplingScheme), ids=lambda scheme: scheme.value)
+def neutral_disc_from_rest(request):
+    """σ = ρ_f disc released at rest in u = U, 4 d × 4 d periodic box, 1500 steps (23 d/U)."""
+    return request.param, neutral_disc(start_with_flow=False, steps=1500, box=4, scheme=request.param)
+
+
+def test_neutral_disc_started_at_rest_is_carried_by_the_flow(neutral_disc_from_rest):
+    """The disc and the fluid relax to one common velocity (measured at 31 d/U: |v − ū| < 3e-5 U)."""
+    _, r = neutral_disc_from_rest
+    v = r["particle_velocity"][0]
+    assert v == pytest.approx(r["fluid_mean"], abs=1e-3)
+    assert abs(r["particle_velocity"][1]) < 1e-3
+    assert r["fluid_spread"] < 2e-3
+
+
+def test_neutral_disc_started_at_rest_conserves_momentum(neutral_disc_from_rest):
+    """Physically the common velocity is U (1 − φ) (momentum conservation, φ = solid area fraction):
+    0.95091 U in the 4 d box.
+
+    * RIGID_PREDICTOR: measured 0.95106 U, momentum change +1.8e-4 — passes.
+    * EXPLICIT (the paper's order): measured 0.93537 U, momentum change −1.6 % (−0.70 % in a 6 d box). The
+      fluid step loses only 1.3e-4; the rest is lost in step 8, because eq. (15) gives the particle
+      Σ α σ ΔV (u_f − uⁿ) while step 8 removes Σ α ρ ΔV (u_f − v), and in partially covered cells
+      uⁿ = (1 − α) u_fⁿ + α v ≠ v (SPEC §8a). Marked xfail (strict) with the measured gap.
+    """
+    scheme, r = neutral_disc_from_rest
+    if scheme is CouplingScheme.EXPLICIT:
+        pytest.xfail("measured: the paper's order loses 1.6 % of the mixture momentum (step 8 vs eq. 15, SPEC §8a)")
+    assert abs(r["momentum_change"]) < 1e-3
+    assert r["particle_velocity"][0] == pytest.approx(r["expected"], abs=1e-3)
+
+
+def test_resting_disc_grid_gravity_rigid_predictor_measured_support():
+    """RIGID_PREDICTOR with gravity on the grid: the spurious upward support drops from +0.156 F_G to
+    +0.043 F_G (measured, Δt = 2e-4 s, 8 cells per d); forces balance, the disc stays put."""
+    r = resting_disc(GravityPlacement.GRID, time_step=2e-4, settle_time=0.04, hold_steps=1000,
+                     scheme=CouplingScheme.RIGID_PREDICTOR)
+    assert r["drift"] < 1e-4
+    assert r["contact"][1] + r["fluid"][1] + r["body"][1] == pytest.approx(0.0, abs=0.01)
+    assert r["fluid"][1] == pytest.approx(0.043, abs=0.01)
+
+
+# -- fixed cylinder: force variants and density (slow) -------------------------------------------
+def test_fixed_cylinder_force_variants_are_reported_and_close_at_neutral_density():
+    """For σ = ρ_f the eq. (15) force and the momentum-exchange diagnostic are both finite and of the
+    same sign; the exchange is larger (it includes the whole partially covered cells). Coarse and short:
+    this only guards the plumbing (CoupledStepReport.momentum_exchange_force)."""
+    case = FixedCylinderCase(reynolds=20, cells_per_diameter=8, upstream=3, downstream=6, height=6, density_ratio=1.0,
+                             duration=2.0, averaging_window=0.5)
+    r = run(case)
+    assert np.all(np.isfinite(r.drag_coefficient)) and np.all(np.isfinite(r.drag_coefficient_momentum_exchange))
+    assert r.mean_drag > 0 and r.mean_drag_momentum_exchange > r.mean_drag
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (Re = 40, 20 cells/d, t = 10 d/U): C_d = 1.520 / 1.606 / 1.996 for "
+                   "σ/ρ_f = 2.5 / 10 / 1000 (+5.6 %, +31 %); cause: partially covered cells (docs/validation_drag.md)")
+def test_fixed_cylinder_drag_does_not_depend_on_its_density():
+    """A fixed cylinder's drag must not depend on the density assigned to it (within 1 %). It does, with
+    the paper's coupling: see the xfail reason and docs/validation_drag.md."""
+    drags = []
+    for sigma in (2.5, 10.0, 1000.0):
+        case = FixedCylinderCase(reynolds=40, cells_per_diameter=20, upstream=8, downstream=16, height=16,
+                                 density_ratio=sigma, duration=10.0, averaging_window=1.0)
+        drags.append(run(case).drag_coefficient[-1])
+    assert max(drags) / min(drags) - 1 < 0.01
