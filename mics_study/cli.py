@@ -18,7 +18,7 @@ from . import runner, spec as spec_module
 
 app = typer.Typer(
     name="mics-study",
-    help="Parameter studies of incipient bed-particle motion with the MICS solver.\n\n"
+    help="Parameter studies of incipient bed-particle motion (and fixed-cylinder drag) with the MICS solver.\n\n"
          "Example: mics-study run studies/quick.yaml && mics-study report runs/quick",
     no_args_is_help=True,
     add_completion=False,
@@ -107,6 +107,7 @@ def run(
 def validate(
     spec: Path = typer.Argument(..., help="Study YAML (or, with --case, a standalone case YAML)."),
     case: bool = typer.Option(False, "--case", help="SPEC is a standalone case, not a study."),
+    case_type: str = typer.Option("incipient_motion", "--case-type", help="With --case: incipient_motion (default) or fixed_cylinder."),
 ) -> None:
     """Check a study (or case) without running anything; exit code 2 if invalid.
 
@@ -114,7 +115,7 @@ def validate(
     """
     if case:
         try:
-            model = spec_module.load_case_spec(spec)
+            model = spec_module.load_case_spec(spec, case_type)
         except spec_module.SpecError as error:
             for line in error.lines:
                 _echo_error(line)
@@ -123,7 +124,7 @@ def validate(
             _echo_error(f"warning: {line}")
         from .sweep import case_identifier
 
-        typer.echo(f"{spec}: valid case {case_identifier(model)}")
+        typer.echo(f"{spec}: valid case {case_identifier(model, case_type)}")
         return
     loaded = _load(spec)
     from .sweep import expand_study
@@ -200,9 +201,10 @@ def tables(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 
 @app.command()
 def report(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
-    """Study-level figures: onset time vs pressure-drop ratio, critical Shields vs the Shields curve, γ statistics.
+    """Study-level figures: onset time vs pressure-drop ratio, critical Shields vs the Shields curve, γ statistics;
+    for a drag (fixed-cylinder) study C_d vs Re against the White fit and the published values, St vs Re.
 
-    Example: mics-study report runs/threshold
+    Example: mics-study report runs/threshold   (or: mics-study report runs/drag)
     """
     from . import report as report_module
 
@@ -214,12 +216,18 @@ def report(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 
 
 @app.command()
-def schema(case: bool = typer.Option(False, "--case", help="Print the schema of a standalone case instead of a study.")) -> None:
+def schema(
+    case: bool = typer.Option(False, "--case", help="Print the schema of a standalone case instead of a study."),
+    case_type: str = typer.Option("incipient_motion", "--case-type", help="With --case: incipient_motion (default) or fixed_cylinder."),
+) -> None:
     """Print the JSON schema of a study YAML (or of a case YAML with --case).
 
-    Example: mics-study schema > study.schema.json
+    Example: mics-study schema > study.schema.json   (mics-study schema --case --case-type fixed_cylinder)
     """
-    document = spec_module.case_json_schema() if case else spec_module.study_json_schema()
+    if case and case_type not in spec_module.CASE_SPECS:
+        _echo_error(f"--case-type: unknown case type {case_type!r}; choose one of {', '.join(spec_module.CASE_SPECS)}")
+        raise typer.Exit(SPEC_ERROR)
+    document = spec_module.case_json_schema(case_type) if case else spec_module.study_json_schema()
     typer.echo(json.dumps(document, indent=2, ensure_ascii=False))
 
 

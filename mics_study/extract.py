@@ -1,4 +1,5 @@
-"""Pure functions: derived groups, event normalisation, onset quantities and grid convergence.
+"""Pure functions: derived groups, event normalisation, onset quantities, grid convergence, and the
+fixed-cylinder (Fig. 1) quantities.
 
 Derived groups of a case (SI units; SPEC §8, §9):
 
@@ -29,6 +30,15 @@ three finest resolutions N₁ > N₂ > N₃ (h ∝ 1/N), r₂₁ = N₁/N₂, r�
   an absolute band F_s |ε₂₁|/(r₂₁^p_g − 1), in φ's unit), with p_g = min(p, formal order) when a
   formal order is given (Roache: an observed order above the formal one comes from noise or
   cancellation and must not shrink the uncertainty band).
+
+Fixed cylinder (:mod:`mics_core.cases.fixed_cylinder`; U = Re ν/d, Δx = d/N, blockage d/H):
+
+* from a ``FixedCylinderResult`` (attributes read by name, missing ones → NaN): the window means of
+  C_d (eq. 15 force), C_l and the momentum-exchange C_d, drift, lift amplitude, St (zero crossings
+  and FFT), the control-volume C_d, Δt, steps, cells, wall time; the per-step C_d, C_l series;
+* White (1991) fit C_d ≈ 1 + 10 Re^(−2/3) (paper eq. 16) and the ratio to it; the Dennis & Chang
+  (1970) / Fornberg (1980) steady C_d where tabulated (Re 5, 10, 20, 40 / 20, 40); Williamson
+  (1988) St = −3.3265/Re + 0.1816 + 1.6e−4 Re, reported for Re ≥ 47 only (no shedding below).
 """
 
 from __future__ import annotations
@@ -38,6 +48,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from mics_core.cases import fixed_cylinder as _fixed_cylinder
 from mics_core.cases.incipient_motion import EVENT_NAMES
 
 GCI_SAFETY_FACTOR = 1.25
@@ -250,3 +261,164 @@ def rolled_within(events: Mapping[str, Any], horizon: float) -> bool:
     """True if rolling onset C1 happened no later than ``horizon`` seconds after the forcing starts."""
     t_c1 = as_float(events.get("t_C1"))
     return math.isfinite(t_c1) and t_c1 <= horizon
+
+
+# ----------------------------------------------------------------------------------------------
+# Fixed cylinder (the paper's Fig. 1)
+# ----------------------------------------------------------------------------------------------
+
+DENNIS_CHANG_DRAG = {5.0: 4.116, 10.0: 2.846, 20.0: 2.045, 40.0: 1.522}
+"""Dennis & Chang (1970) steady C_d of an unconfined cylinder by Re."""
+
+FORNBERG_DRAG = {20.0: 2.00, 40.0: 1.498}
+"""Fornberg (1980) steady C_d of an unconfined cylinder by Re."""
+
+SHEDDING_ONSET_REYNOLDS = 47.0
+"""Re above which the cylinder wake sheds vortices (Hopf bifurcation, Re ≈ 47); the Williamson fit is
+reported only from here on."""
+
+WHITE_BAND = 0.20
+"""Relative half-width of the band drawn around the White fit in the drag figure [1]."""
+
+CYLINDER_TIME_SERIES_UNITS = {
+    "step": "1",
+    "time": "s",
+    "time_convective": "1",
+    "drag_coefficient": "1",
+    "lift_coefficient": "1",
+    "drag_coefficient_momentum_exchange": "1",
+    "lift_coefficient_momentum_exchange": "1",
+}
+"""Per-step series stored for a fixed-cylinder case (time_convective = t U/d)."""
+
+_CYLINDER_SERIES_ATTRIBUTES = {
+    "drag_coefficient": "drag_coefficient",
+    "lift_coefficient": "lift_coefficient",
+    "drag_coefficient_momentum_exchange": "drag_coefficient_momentum_exchange",
+    "lift_coefficient_momentum_exchange": "lift_coefficient_momentum_exchange",
+}
+
+CONTROL_VOLUME_HALF_WIDTHS = (1, 2, 3)
+"""Half-widths [d] of the control-volume boxes the core reports C_d for (steady runs)."""
+
+CYLINDER_STATISTICS: dict[str, tuple[str, str]] = {
+    # name: (unit, description); read from FixedCylinderResult
+    "drag_coefficient": ("1", "mean C_d = 2 F_x/(rho_f U^2 d) over the averaging window, F from eq. (15)"),
+    "lift_coefficient": ("1", "mean C_l = 2 F_y/(rho_f U^2 d) over the averaging window, eq. (15)"),
+    "drag_coefficient_momentum_exchange": ("1", "mean C_d from the momentum the rigid-motion step removes (SPEC 8a), NaN if the result lacks it"),
+    "drag_drift": ("1", "relative change of C_d over the window (second half minus first half, over the mean): distance from a steady state"),
+    "lift_amplitude": ("1", "(max - min)/2 of C_l over the window"),
+    "strouhal": ("1", "St = f d/U from upward zero crossings of C_l over the window (NaN: no shedding or < 2 periods)"),
+    "strouhal_fft": ("1", "St from the FFT peak of C_l over the window (check of strouhal)"),
+    "time_step_used": ("s", "time step of the run"),
+    "cells": ("1", "grid cells nx ny"),
+    "wall_time": ("s", "wall-clock time of the solver's step loop"),
+    "max_pressure_iterations": ("1", "largest C-HSMAC outer iteration count of the run"),
+    **{f"drag_control_volume_{k}d": ("1", f"C_d of the final state from the momentum balance of a box of half-width {k} d (steady runs only)")
+       for k in CONTROL_VOLUME_HALF_WIDTHS},
+}
+
+CYLINDER_DERIVED: dict[str, tuple[str, str]] = {
+    "velocity": ("m/s", "free-stream speed U = Re nu/d"),
+    "grid_spacing": ("m", "grid spacing Delta x = d / cells_per_diameter"),
+    "convective_time": ("s", "convective time d/U"),
+    "blockage": ("1", "blockage ratio d/H"),
+    "domain_length": ("d", "domain length upstream + downstream, in diameters"),
+    "grid_cells_x": ("1", "cells along the stream, (upstream + downstream) N"),
+    "grid_cells_y": ("1", "cells across the stream, H N"),
+    "white_drag": ("1", "White (1991) fit 1 + 10 Re^(-2/3) (paper eq. 16)"),
+    "drag_over_white": ("1", "drag_coefficient / white_drag"),
+    "drag_momentum_exchange_over_white": ("1", "drag_coefficient_momentum_exchange / white_drag"),
+    "dennis_chang_drag": ("1", "Dennis & Chang (1970) C_d at this Re (NaN where not tabulated: Re 5, 10, 20, 40)"),
+    "drag_over_dennis_chang": ("1", "drag_coefficient / dennis_chang_drag"),
+    "fornberg_drag": ("1", "Fornberg (1980) C_d at this Re (NaN where not tabulated: Re 20, 40)"),
+    "drag_over_fornberg": ("1", "drag_coefficient / fornberg_drag"),
+    "williamson_strouhal": ("1", "Williamson (1988) fit St = -3.3265/Re + 0.1816 + 1.6e-4 Re, for Re >= 47 (NaN below)"),
+    "strouhal_over_williamson": ("1", "strouhal / williamson_strouhal"),
+}
+
+
+def white_drag(reynolds: float) -> float:
+    """White (1991) fit C_d ≈ 1 + 10 Re^(−2/3) (paper eq. 16; the core's formula)."""
+    return float(_fixed_cylinder.white_drag(float(reynolds)))
+
+
+def williamson_strouhal(reynolds: float) -> float:
+    """Williamson (1988) St = −3.3265/Re + 0.1816 + 1.6e−4 Re for Re ≥ 47 (shedding); NaN below."""
+    reynolds = float(reynolds)
+    if reynolds < SHEDDING_ONSET_REYNOLDS:
+        return math.nan
+    return float(_fixed_cylinder.williamson_strouhal(reynolds))
+
+
+def _tabulated(table: Mapping[float, float], reynolds: float) -> float:
+    for key, value in table.items():
+        if math.isclose(key, reynolds, rel_tol=1e-9):
+            return value
+    return math.nan
+
+
+def cylinder_time_series(result: Any) -> dict[str, np.ndarray]:
+    """Per-step series of a FixedCylinderResult: step, time [s], t U/d and the coefficients present."""
+    time_convective = np.asarray(getattr(result, "time", ()), dtype=float)
+    case = result.case
+    convective_time = case.diameter / (case.reynolds * case.fluid.kinematic_viscosity / case.diameter)
+    series: dict[str, np.ndarray] = {
+        "step": np.arange(1, time_convective.size + 1, dtype=float),
+        "time": time_convective * convective_time,
+        "time_convective": time_convective,
+    }
+    for name, attribute in _CYLINDER_SERIES_ATTRIBUTES.items():
+        values = getattr(result, attribute, None)
+        if values is not None and np.shape(values) == time_convective.shape:
+            series[name] = np.asarray(values, dtype=float)
+    return series
+
+
+def cylinder_statistics(result: Any) -> dict[str, float]:
+    """Scalars of a FixedCylinderResult under the names of CYLINDER_STATISTICS (missing → NaN)."""
+    attributes = {"drag_coefficient": "mean_drag", "lift_coefficient": "mean_lift",
+                  "drag_coefficient_momentum_exchange": "mean_drag_momentum_exchange", "drag_drift": "drag_drift",
+                  "lift_amplitude": "lift_amplitude", "strouhal": "strouhal", "strouhal_fft": "strouhal_fft",
+                  "time_step_used": "time_step", "cells": "cells", "wall_time": "wall_time",
+                  "max_pressure_iterations": "max_pressure_iterations"}
+    out = {name: as_float(getattr(result, attribute, None)) for name, attribute in attributes.items()}
+    control = getattr(result, "drag_control_volume", None) or {}
+    for k in CONTROL_VOLUME_HALF_WIDTHS:
+        out[f"drag_control_volume_{k}d"] = as_float(control.get(float(k), control.get(k)))
+    return out
+
+
+def cylinder_derived(case: Mapping[str, Any], statistics: Mapping[str, Any]) -> dict[str, float]:
+    """Derived quantities of a (JSON-dumped) fixed-cylinder case and its statistics (CYLINDER_DERIVED)."""
+    reynolds = float(case["reynolds"])
+    d = float(case["diameter"])
+    nu = float(case["fluid"]["kinematic_viscosity"])
+    n = float(case["cells_per_diameter"])
+    velocity = reynolds * nu / d
+    drag = as_float(statistics.get("drag_coefficient"))
+    drag_mx = as_float(statistics.get("drag_coefficient_momentum_exchange"))
+    strouhal = as_float(statistics.get("strouhal"))
+    white = white_drag(reynolds)
+    williamson = williamson_strouhal(reynolds)
+    dennis_chang = _tabulated(DENNIS_CHANG_DRAG, reynolds)
+    fornberg = _tabulated(FORNBERG_DRAG, reynolds)
+    length = float(case["upstream"]) + float(case["downstream"])
+    return {
+        "velocity": velocity,
+        "grid_spacing": d / n,
+        "convective_time": d / velocity,
+        "blockage": 1.0 / float(case["height"]),
+        "domain_length": length,
+        "grid_cells_x": float(round(length * n)),
+        "grid_cells_y": float(round(float(case["height"]) * n)),
+        "white_drag": white,
+        "drag_over_white": drag / white,
+        "drag_momentum_exchange_over_white": drag_mx / white,
+        "dennis_chang_drag": dennis_chang,
+        "drag_over_dennis_chang": drag / dennis_chang,
+        "fornberg_drag": fornberg,
+        "drag_over_fornberg": drag / fornberg,
+        "williamson_strouhal": williamson,
+        "strouhal_over_williamson": strouhal / williamson,
+    }

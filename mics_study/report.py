@@ -11,6 +11,18 @@ Written to ``<study>/figures/`` as PNG:
 * ``gamma.png`` — γ = F_D*/F_D before onset (mean with min–max bars) against the ratio;
 * ``convergence.png`` — t_C1 against 1/N with the Richardson extrapolation, where resolution is swept.
 
+For a fixed-cylinder (drag) study instead:
+
+* ``drag_coefficient.png`` — C_d (eq. 15 force; momentum-exchange C_d as open markers) against Re,
+  log–log, one series per group of the other swept parameters, with the White (1991) fit
+  C_d ≈ 1 + 10 Re^(−2/3) and a ±20 % band around it, and the steady reference values of Dennis &
+  Chang (1970; Re 5, 10, 20, 40) and Fornberg (1980; Re 20, 40);
+* ``strouhal.png`` — St against Re with Williamson's (1988) fit St = −3.3265/Re + 0.1816 + 1.6e−4 Re
+  (solid over its range 49 < Re < 180, dotted from Re 47 and beyond 180), only when at least one run
+  shed vortices;
+* ``drag_history.png`` — C_d(t) over its window mean against t U/d for every case (how steady each
+  run got), when the time series table exists.
+
 The tables are rebuilt first if missing.
 """
 
@@ -21,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import extract
 from .extract import soulsby_whitehouse
-from .tables import TABLES_DIRECTORY, build_tables, read_table
+from .tables import TABLES_DIRECTORY, build_tables, primary_table, read_table
 
 FIGURES_DIRECTORY = "figures"
 
@@ -48,12 +61,11 @@ def make_report(study_directory: str | Path) -> list[Path]:
 
     study_directory = Path(study_directory)
     tables = study_directory / TABLES_DIRECTORY
-    if not (tables / "summary.units.json").exists():
-        build_tables(study_directory)
-    summary = read_table(tables / "summary.parquet") if (tables / "summary.parquet").exists() else read_table(tables / "summary.csv")
     plan = read_json(study_directory / "plan.json") or {}
-    swept = [path for path in plan.get("swept", []) if path != "pressure_drop_ratio"]
-    done = summary[summary["status"] == "done"].sort_values("pressure_drop_ratio")
+    case_type = plan.get("case_type", "incipient_motion")
+    primary = primary_table(case_type)
+    if not (tables / f"{primary}.units.json").exists():
+        build_tables(study_directory)
     output = study_directory / FIGURES_DIRECTORY
     written: list[Path] = []
 
@@ -66,6 +78,16 @@ def make_report(study_directory: str | Path) -> list[Path]:
         path = output / name
         atomic_write_bytes(path, buffer.getvalue())
         written.append(path)
+
+    if case_type == "fixed_cylinder":
+        _drag_figures(tables, plan, save, plt)
+        index = {"figures": [path.name for path in written], "study": plan.get("study")}
+        atomic_write_bytes(output / "figures.json", json.dumps(index, indent=2).encode())
+        return written
+
+    summary = _read(tables, "summary")
+    swept = [path for path in plan.get("swept", []) if path != "pressure_drop_ratio"]
+    done = summary[summary["status"] == "done"].sort_values("pressure_drop_ratio")
 
     def empty(axis, text: str = "no finished case with rolling onset") -> None:
         axis.text(0.5, 0.5, text, transform=axis.transAxes, ha="center", va="center", color="0.4")
@@ -156,3 +178,89 @@ def make_report(study_directory: str | Path) -> list[Path]:
     index = {"figures": [path.name for path in written], "study": plan.get("study")}
     atomic_write_bytes(output / "figures.json", json.dumps(index, indent=2).encode())
     return written
+
+
+def _read(tables: Path, name: str):
+    parquet = tables / f"{name}.parquet"
+    return read_table(parquet) if parquet.exists() else read_table(tables / f"{name}.csv")
+
+
+def _drag_figures(tables: Path, plan: dict, save, plt) -> None:
+    """C_d vs Re with the White fit and the steady references; St vs Re; C_d histories."""
+    drag = _read(tables, "drag")
+    swept = [path for path in plan.get("swept", []) if path not in ("reynolds", "duration", "averaging_window", "initial_perturbation")]
+    done = drag[drag["status"] == "done"].sort_values("reynolds")
+
+    def groups(frame):
+        return [("this study" if label == "base case" else label, group) for label, group in _groups(frame, swept)]
+
+    finite = done["reynolds"].to_numpy(float)
+    low = min([0.5, *finite]) if len(finite) else 0.5
+    high = max([300.0, *finite]) if len(finite) else 300.0
+    reynolds = np.logspace(np.log10(low * 0.8), np.log10(high * 1.25), 200)
+    white = np.array([extract.white_drag(value) for value in reynolds])
+
+    figure, axis = plt.subplots(figsize=(6.4, 4.6))
+    axis.fill_between(reynolds, (1 - extract.WHITE_BAND) * white, (1 + extract.WHITE_BAND) * white, color="0.85",
+                      label=f"White fit ±{extract.WHITE_BAND:.0%}")
+    axis.plot(reynolds, white, "k-", lw=1.0, label="White (1991): 1 + 10 Re^(−2/3)")
+    axis.plot(list(extract.DENNIS_CHANG_DRAG), list(extract.DENNIS_CHANG_DRAG.values()), "s", mfc="none", mec="k", ms=7,
+              label="Dennis & Chang (1970)")
+    axis.plot(list(extract.FORNBERG_DRAG), list(extract.FORNBERG_DRAG.values()), "^", mfc="none", mec="C3", ms=7,
+              label="Fornberg (1980)")
+    plotted = False
+    for label, group in groups(done):
+        line, = axis.plot(group["reynolds"], group["drag_coefficient"], "o-", ms=5, label=f"eq. (15): {label}")
+        momentum = group["drag_coefficient_momentum_exchange"].to_numpy(float)
+        if np.isfinite(momentum).any():
+            axis.plot(group["reynolds"], momentum, "o--", mfc="none", color=line.get_color(), alpha=0.7, ms=5,
+                      label=f"momentum exchange: {label}")
+        plotted = True
+    if not plotted:
+        axis.text(0.5, 0.5, "no finished case", transform=axis.transAxes, ha="center", va="center", color="0.4")
+    axis.set_xscale("log")
+    axis.set_yscale("log")
+    axis.set_xlabel("Reynolds number Re = U d/ν [1]")
+    axis.set_ylabel("drag coefficient C_d = 2F_x/(ρ_f U² d) [1]")
+    blockage = sorted(set(np.round(done["blockage"].to_numpy(float), 4))) if len(done) else []
+    axis.set_title("Fixed cylinder: C_d against Re (paper Fig. 1)" + (f", d/H = {', '.join(f'{b:g}' for b in blockage)}" if blockage else ""))
+    axis.legend(fontsize=7)
+    axis.grid(True, which="both", alpha=0.3)
+    save(figure, "drag_coefficient.png")
+
+    shedding = done[done["shedding_detected"]]
+    if len(shedding):
+        figure, axis = plt.subplots(figsize=(6.4, 4.4))
+        fit_reynolds = np.linspace(extract.SHEDDING_ONSET_REYNOLDS, max(200.0, shedding["reynolds"].max() * 1.1), 300)
+        fit = np.array([extract.williamson_strouhal(value) for value in fit_reynolds])
+        inside = (fit_reynolds >= 49.0) & (fit_reynolds <= 180.0)  # the fit's stated range
+        axis.plot(fit_reynolds, np.where(inside, fit, np.nan), "k-", label="Williamson (1988): −3.3265/Re + 0.1816 + 1.6e−4 Re (49 < Re < 180)")
+        axis.plot(fit_reynolds, np.where(inside, np.nan, fit), "k:", label="the same fit outside its range")
+        for label, group in groups(shedding):
+            axis.plot(group["reynolds"], group["strouhal"], "o", ms=6, label=f"zero crossings: {label}")
+            axis.plot(group["reynolds"], group["strouhal_fft"], "x", ms=6, label=f"FFT peak: {label}")
+        axis.set_xlabel("Reynolds number Re [1]")
+        axis.set_ylabel("Strouhal number St = f d/U [1]")
+        axis.set_title("Vortex shedding frequency")
+        axis.legend(fontsize=7)
+        axis.grid(True, alpha=0.3)
+        save(figure, "strouhal.png")
+
+    series_path = tables / "time_series.units.json"
+    if series_path.exists() and len(done):
+        series = _read(tables, "time_series")
+        series = series[series["variable"] == "drag_coefficient"]
+        if len(series):
+            figure, axis = plt.subplots(figsize=(6.4, 4.4))
+            for _, row in done.iterrows():
+                part = series[series["case_id"] == row["case_id"]]
+                if len(part) and np.isfinite(row["drag_coefficient"]) and row["drag_coefficient"] != 0:
+                    axis.plot(part["time_convective"], part["value"] / row["drag_coefficient"], lw=0.9, label=f"Re = {row['reynolds']:g}")
+            axis.axhline(1.0, color="0.5", lw=0.8)
+            axis.set_ylim(0.8, 1.5)  # the impulsive start's first steps are far off scale
+            axis.set_xscale("log")
+            axis.set_xlabel("t U/d [1]")
+            axis.set_ylabel("C_d(t) / window mean of C_d (eq. 15) [1]")
+            axis.set_title("Drag histories: how steady each run got")
+            axis.legend(fontsize=7, ncol=2)
+            save(figure, "drag_history.png")

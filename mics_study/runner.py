@@ -7,7 +7,7 @@ Layout of a study directory::
     <study>/cases/<case_id>/case.json      the full canonical case
                            status.json    pending | running | done | failed, attempts, timings, host, pid, error
                            run.log        stdout/stderr of every attempt
-                           result.h5      the core's HDF5 output (written by the core)
+                           result.h5      the core's HDF5 output (written by the core; incipient motion only)
                            result.json    events and statistics (fast table building)
                            time_series.npz the run's time series (one array per TIME_SERIES_UNITS key)
                            error.json     the last attempt's error (type, message, traceback tail)
@@ -21,10 +21,18 @@ kernel when the process dies, so a SIGKILL leaves no stale lock).
 
 **Solver lookup.** ``SOLVER_REGISTRY`` maps a case type to an import reference ``module:function``
 (or ``/path/to/file.py:function``), resolved lazily in the process that runs the case; callers can
-override it per run (tests inject a fake solver this way). The solver contract is
-``run(case, output_path=None, progress=None) -> result`` with ``.time_series``, ``.events``,
-``.statistics`` and ``.output_path``; it raises ``SimulationDiverged`` (a RuntimeError) when a run
-blows up.
+override it per run (tests inject a fake solver this way). The solver contract per case type:
+
+* ``incipient_motion``: ``run(case, output_path=None, progress=None) -> result`` with
+  ``.time_series``, ``.events``, ``.statistics`` and ``.output_path``; ``progress(step, total)`` or
+  ``progress(phase, step, total)``.
+* ``fixed_cylinder``: ``run(case, progress=None) -> FixedCylinderResult`` (no HDF5 file);
+  ``progress(step, steps, drag_coefficient)``. result.json then holds ``statistics`` (window means of
+  C_d, C_l, momentum-exchange C_d, St, …; :func:`mics_study.extract.cylinder_statistics`) and
+  ``derived`` (White fit and ratio, Williamson St, blockage, …; :func:`mics_study.extract.cylinder_derived`),
+  time_series.npz the per-step C_d, C_l (keys of ``extract.CYLINDER_TIME_SERIES_UNITS``).
+
+Either raises ``SimulationDiverged`` (a RuntimeError) when a run blows up.
 
 **Timeouts [choice].** With ``isolation: subprocess`` (default) each attempt runs in its own Python
 process (``python -m mics_study.runner``), started by the worker; the worker waits at most
@@ -67,9 +75,12 @@ from typing import Any, Callable, Iterable, Iterator, Mapping
 
 SOLVER_REGISTRY: dict[str, str] = {
     "incipient_motion": "mics_core.cases.incipient_motion:run",
-    "fixed_cylinder": "mics_core.cases.fixed_cylinder:run",  # not yet in the core
+    "fixed_cylinder": "mics_core.cases.fixed_cylinder:run",
 }
 """Case type → import reference of the single-run function (resolved lazily)."""
+
+SOLVERS_WRITING_OUTPUT = ("incipient_motion",)
+"""Case types whose solver takes ``output_path`` (writes result.h5); the fixed cylinder's does not."""
 
 FAILURE_KINDS = ("diverged", "settling_failed", "error", "timeout", "crashed")
 RETRIABLE_KINDS = ("timeout", "crashed")
@@ -391,17 +402,27 @@ def execute_case(directory: Path, reference: str, deadline: float | None = None)
                 atomic_write_json(files.progress, {"phase": phase, "step": int(step), "total": int(total), "elapsed_seconds": now - started})
 
     version, versions = code_version(), library_versions()  # before the solver: keeps the persist window short
-    result = solver(core_case, output_path=files.hdf5, progress=progress)
+    if planned.case_type in SOLVERS_WRITING_OUTPUT:
+        result = solver(core_case, output_path=files.hdf5, progress=progress)
+    else:  # fixed cylinder: progress(step, steps, drag_coefficient), no output file
+        result = solver(core_case, progress=lambda step, total, *values: progress(planned.case_type, step, total))
     elapsed = time.monotonic() - started
-    series = dict(getattr(result, "time_series", {}) or {})
+    document = {"case_id": planned.case_id, "case_type": planned.case_type}
+    if planned.case_type == "fixed_cylinder":
+        from . import extract
+
+        series = extract.cylinder_time_series(result)
+        statistics = extract.cylinder_statistics(result)
+        document.update({"status": "done", "events": {}, "statistics": statistics,
+                         "derived": extract.cylinder_derived(planned.case.model_dump(mode="json"), statistics)})
+    else:
+        series = dict(getattr(result, "time_series", {}) or {})
+        document.update({"events": dict(getattr(result, "events", {}) or {}),
+                         "statistics": dict(getattr(result, "statistics", {}) or {})})
     _save_time_series(files.time_series, series)
     steps = int(len(next(iter(series.values())))) if series else 0
     output_path = getattr(result, "output_path", None)
-    document = {
-        "case_id": planned.case_id,
-        "case_type": planned.case_type,
-        "events": dict(getattr(result, "events", {}) or {}),
-        "statistics": dict(getattr(result, "statistics", {}) or {}),
+    document.update({
         "output_path": Path(output_path).name if output_path else None,
         "time_series_file": files.time_series.name,
         "steps": steps,
@@ -410,7 +431,7 @@ def execute_case(directory: Path, reference: str, deadline: float | None = None)
         "code_version": version,
         "library_versions": versions,
         "finished": now_iso(),
-    }
+    })
     atomic_write_json(files.result, document)
     return document
 
@@ -861,7 +882,8 @@ def run_study(spec, *, directory: Path | None = None, source: str | None = None,
         if case_state(files.directory) == "failed":
             error = (read_json(files.status) or {}).get("error") or {}
             report.failures.append(CaseFailure(case.case_id, error.get("kind"), error.get("message"), case.parameters))
-    tables_missing = not (directory / tables_module.TABLES_DIRECTORY / "summary.units.json").exists()
+    primary = tables_module.primary_table(spec.case_type)
+    tables_missing = not (directory / tables_module.TABLES_DIRECTORY / f"{primary}.units.json").exists()
     if report.ran or tables_missing:
         try:
             report.tables = tables_module.build_tables(directory)

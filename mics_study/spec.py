@@ -1,8 +1,12 @@
 """Study and case specifications: the only validation boundary of mics (pydantic v2).
 
-A *case* YAML mirrors :class:`mics_core.cases.incipient_motion.IncipientMotionCase` field by field
-(same names, same defaults, enums by their value strings); :meth:`IncipientMotionCaseSpec.to_core`
-hands the core its plain frozen dataclass. A *study* YAML holds a name, a base case, sweep axes
+A *case* YAML mirrors the core's case dataclass field by field (same names, defaults read from the
+dataclass, enums by their value strings): :class:`IncipientMotionCaseSpec` ↔
+:class:`mics_core.cases.incipient_motion.IncipientMotionCase` (``case_type: incipient_motion``, the
+default) and :class:`FixedCylinderCaseSpec` ↔ :class:`mics_core.cases.fixed_cylinder.FixedCylinderCase`
+(``case_type: fixed_cylinder``, the paper's Fig. 1; nested ``fluid`` and optional ``pressure``);
+``to_core()`` hands the core its plain frozen dataclass. ``CASE_SPECS`` maps case type → model; a
+study's ``case`` section is validated with the model of its ``case_type``. A *study* YAML holds a name, a base case, sweep axes
 addressed by dotted path (``pressure_drop_ratio``, ``contact.friction`` …) combined as a full
 product or zipped, execution settings and output settings; ``study_type: threshold_search`` adds a
 bisection of the pressure-drop ratio (see :mod:`mics_study.threshold`).
@@ -31,6 +35,22 @@ Physical cross-field checks (each problem reported on one line with file, key pa
   bed discs must fit in the domain length; the pocket must lie between two bed discs; the mobile
   disc must fit under the lid.
 
+Fixed cylinder (U = Re ν/d, Δx = d/N; see :mod:`mics_core.cases.fixed_cylinder`):
+
+* **Resolution.** At least 4 cells per diameter; below 8 a warning. The domain, (upstream +
+  downstream) N and H N, must be whole numbers of cells; the cylinder must lie inside it
+  (upstream, downstream > 0.5 d, H > 1 d).
+* **Time step.** With a fixed ``time_step``: the free-stream Courant number U Δt/Δx must be ≤ 1
+  (QSI limit) and the viscous number ν Δt/Δx² ≤ κ_max = 0.1 (``VISCOUS_NUMBER_LIMIT``: the
+  predictor adds the advection and viscous increments, so the limits interact; the module measured
+  blow-ups at κ = 0.2 even at Re = 1–5). With ``time_step: null``, ``viscous_number`` ≤ 0.1 too.
+  A warning when the local Courant number beside the cylinder, ≈ 1.5 U Δt/Δx, exceeds 0.45 (there
+  the stable κ falls to 0.125 at c = 0.5 and 0.06 at c = 0.7).
+* **Averaging window** ≤ duration (both in convective times d/U).
+* Warnings: σ/ρ_f > 10 (the eq. 15 force on a held cylinder depends on it, docs/validation_drag.md);
+  ``divergence_tolerance`` set while a ``pressure`` section replaces it; more than 100 000 steps.
+* ``study_type: threshold_search`` is only valid with ``case_type: incipient_motion``.
+
 YAML is loaded with a safe loader (no object construction from tags) that also rejects duplicate
 keys; unknown keys are errors. Every swept value is validated as if it were in the base case.
 """
@@ -45,17 +65,20 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
+from mics_core.cases.fixed_cylinder import FixedCylinderCase
 from mics_core.cases.incipient_motion import (
     IncipientMotionCase,
     OnsetRule,
     ReferenceVelocity,
     SettlingSettings,
 )
+from mics_core.coupling import CouplingScheme
 from mics_core.parameters import (
     ContactEnd,
     ContactParameters,
+    FluidProperties,
     GravityPlacement,
     Preconditioner,
     PressureSettings,
@@ -72,6 +95,22 @@ _CORE_CONTACT = ContactParameters()
 _CORE_PRESSURE = PressureSettings()
 _CORE_SETTLING = SettlingSettings()
 _CORE_ONSET = OnsetRule()
+_CORE_CYLINDER = FixedCylinderCase()
+_CORE_FLUID = FluidProperties()
+
+VISCOUS_NUMBER_LIMIT = 0.1
+"""Largest κ = ν Δt/Δx² accepted for the fixed cylinder [1]: :mod:`mics_core.cases.fixed_cylinder`
+measured blow-ups at κ = 0.2 even at Re = 1–5 with the cylinder in place ("keep κ ≤ 0.1")."""
+
+LOCAL_COURANT_LIMIT = 0.45
+"""Local Courant number beside the cylinder (≈ 1.5 U Δt/Δx) up to which the fixed-cylinder module's
+default C = 0.3, κ = 0.1 lies inside the measured stable region [1]; above it a warning."""
+
+PEAK_SPEED_FACTOR = 1.5
+"""Peak speed beside the cylinder over the free-stream speed U (fixed-cylinder module docstring) [1]."""
+
+CYLINDER_STEPS_WARNING = 100_000
+"""A fixed-cylinder case needing more steps than this is flagged (cost warning) [1]."""
 
 _MODEL_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
 
@@ -178,8 +217,76 @@ class IncipientMotionCaseSpec(BaseModel):
         return IncipientMotionCase(**values)
 
 
-CASE_SPECS: dict[str, type[BaseModel]] = {"incipient_motion": IncipientMotionCaseSpec}
-"""Case type → its pydantic model (``fixed_cylinder`` will join once the core defines it)."""
+class FluidPropertiesSpec(BaseModel):
+    """The carrier fluid; mirrors ``FluidProperties``."""
+
+    model_config = _MODEL_CONFIG
+
+    density: float = Field(_CORE_FLUID.density, gt=0, description="Fluid density ρ_f [kg/m³].")
+    kinematic_viscosity: float = Field(_CORE_FLUID.kinematic_viscosity, gt=0, description="Kinematic viscosity ν [m²/s].")
+    gravity: tuple[float, float] = Field(_CORE_FLUID.gravity, description="Gravitational acceleration (g_x, g_y) [m/s²]; not used by the fixed cylinder (held disc, uniform-density fluid).")
+
+    def to_core(self) -> FluidProperties:
+        return FluidProperties(**dict(self))
+
+
+class FixedCylinderCaseSpec(BaseModel):
+    """One fixed-cylinder run (the paper's Fig. 1); mirrors ``FixedCylinderCase`` with the same defaults."""
+
+    model_config = _MODEL_CONFIG
+
+    reynolds: float = Field(_CORE_CYLINDER.reynolds, gt=0, description="Reynolds number Re = U d/ν [1]; sets the free-stream speed U = Re ν/d.")
+    cells_per_diameter: int = Field(_CORE_CYLINDER.cells_per_diameter, ge=1, description="Grid resolution d/Δx [cells per diameter] (Δx = Δy).")
+    upstream: float = Field(_CORE_CYLINDER.upstream, gt=0, description="Inlet to cylinder-centre distance [in diameters].")
+    downstream: float = Field(_CORE_CYLINDER.downstream, gt=0, description="Cylinder-centre to outflow distance [in diameters].")
+    height: float = Field(_CORE_CYLINDER.height, gt=0, description="Domain height H between the free-slip walls [in diameters]; blockage d/H.")
+    density_ratio: float = Field(_CORE_CYLINDER.density_ratio, gt=0, description="Density of the (held) cylinder on the grid over the fluid density σ/ρ_f [1].")
+    courant_number: float = Field(_CORE_CYLINDER.courant_number, gt=0, le=1, description="C in Δt = C Δx/U [1] when time_step is null (the local speed near the cylinder is ≈ 1.5 U).")
+    viscous_number: float = Field(_CORE_CYLINDER.viscous_number, gt=0, description="κ in Δt ≤ κ Δx²/ν [1] when time_step is null; at most 0.1 (the advection and viscous limits interact, see mics_core.cases.fixed_cylinder).")
+    time_step: float | None = Field(_CORE_CYLINDER.time_step, gt=0, description="Fixed time step Δt [s]; null = min(C Δx/U, κ Δx²/ν).")
+    duration: float = Field(_CORE_CYLINDER.duration, gt=0, description="Run length [in convective times d/U].")
+    averaging_window: float = Field(_CORE_CYLINDER.averaging_window, gt=0, description="Averaging window at the end of the run for the mean coefficients and St [in convective times d/U]; at most duration.")
+    diameter: float = Field(_CORE_CYLINDER.diameter, gt=0, description="Cylinder diameter d [m].")
+    fluid: FluidPropertiesSpec = Field(default_factory=FluidPropertiesSpec, description="Carrier fluid (ρ_f, ν).")
+    initial_perturbation: float = Field(_CORE_CYLINDER.initial_perturbation, description="ε [1]: one-off transverse velocity ε U exp(−r²/d²) 1.5 d behind the cylinder at t = 0, to trigger shedding; 0 = none.")
+    centre_offset: tuple[float, float] = Field(_CORE_CYLINDER.centre_offset, description="Shift (x, y) of the cylinder centre from (upstream d, H/2) [cells], off the grid symmetry lines.")
+    coupling_scheme: CouplingScheme = Field(_CORE_CYLINDER.coupling_scheme, description="Order of the coupled step: 'explicit' (the paper's, default) or 'rigid_predictor' [choice].")
+    divergence_tolerance: float = Field(_CORE_CYLINDER.divergence_tolerance, gt=0, description="C-HSMAC divergence tolerance D₀ [in U/Δx] (D₀ = this × U/Δx 1/s); used only when pressure is null.")
+    pressure: PressureSpec | None = Field(_CORE_CYLINDER.pressure, description="Pressure solver settings (SPEC §4.3); null = the defaults with D₀ = divergence_tolerance × U/Δx. A section given here replaces them whole (its divergence_tolerance is then absolute, in 1/s).")
+
+    def to_core(self) -> FixedCylinderCase:
+        """The core's frozen dataclass with the same values."""
+        values = dict(self)
+        values["fluid"] = self.fluid.to_core()
+        values["pressure"] = self.pressure.to_core() if self.pressure is not None else None
+        values["centre_offset"] = tuple(self.centre_offset)
+        return FixedCylinderCase(**values)
+
+    # derived scales (the same formulas as the core dataclass, usable before the core validates)
+    @property
+    def velocity(self) -> float:
+        """Free-stream speed U = Re ν/d [m/s]."""
+        return self.reynolds * self.fluid.kinematic_viscosity / self.diameter
+
+    @property
+    def spacing(self) -> float:
+        """Δx = d/N [m]."""
+        return self.diameter / self.cells_per_diameter
+
+    def resolved_time_step(self) -> float:
+        """Δt [s]: time_step, else min(C Δx/U, κ Δx²/ν)."""
+        if self.time_step is not None:
+            return self.time_step
+        h = self.spacing
+        return min(self.courant_number * h / self.velocity, self.viscous_number * h * h / self.fluid.kinematic_viscosity)
+
+    def steps(self) -> int:
+        """Steps to cover duration convective times (as the core counts them)."""
+        return int(math.ceil(self.duration * (self.diameter / self.velocity) / self.resolved_time_step() - 1e-9))
+
+
+CASE_SPECS: dict[str, type[BaseModel]] = {"incipient_motion": IncipientMotionCaseSpec, "fixed_cylinder": FixedCylinderCaseSpec}
+"""Case type → its pydantic model."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -235,10 +342,86 @@ def contact_duration(case: IncipientMotionCaseSpec) -> float:
 
 def case_problems(case: BaseModel) -> tuple[list[Problem], list[Problem]]:
     """Physical cross-field checks of a validated case: (errors, warnings), paths relative to the case."""
+    if isinstance(case, IncipientMotionCaseSpec):
+        return _incipient_problems(case)
+    if isinstance(case, FixedCylinderCaseSpec):
+        return _cylinder_problems(case)
+    return [], []
+
+
+def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list[Problem]]:
+    """Cross-field checks of a fixed-cylinder case (module docstring)."""
     errors: list[Problem] = []
     warnings: list[Problem] = []
-    if not isinstance(case, IncipientMotionCaseSpec):
-        return errors, warnings
+    n = case.cells_per_diameter
+    if n < 4:
+        errors.append(Problem("cells_per_diameter", f"{n} cells per cylinder diameter cannot represent the cylinder on the grid; at least 4 are needed"))
+    elif n < 8:
+        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the eq. (15) drag is then uncertain by more than ~10 % (SPEC §8a; docs/validation_drag.md covers 10–20 cells per diameter)"))
+    for name, length in (("upstream", case.upstream + case.downstream), ("height", case.height)):
+        cells = length * n
+        if abs(cells - round(cells)) > 1e-9:
+            what = "upstream + downstream" if name == "upstream" else "height"
+            errors.append(Problem(name, f"{what} = {_g(length)} d × {n} cells per diameter = {cells:.6g} cells: the domain must hold a whole number of cells"))
+    for name in ("upstream", "downstream"):
+        if getattr(case, name) <= 0.5:
+            errors.append(Problem(name, f"{name} = {_g(getattr(case, name))} d: the cylinder (radius 0.5 d) must lie inside the domain, more than 0.5 d from the {'inlet' if name == 'upstream' else 'outflow'}"))
+    if case.height <= 1.0:
+        errors.append(Problem("height", f"height = {_g(case.height)} d: the cylinder (diameter 1 d) must fit between the walls with room for the flow; the height must exceed 1 d"))
+    if case.averaging_window > case.duration:
+        errors.append(Problem("averaging_window", f"the averaging window of {_g(case.averaging_window)} d/U is longer than the run ({_g(case.duration)} d/U): it must lie within the run"))
+    velocity, spacing, nu = case.velocity, case.spacing, case.fluid.kinematic_viscosity
+    if case.time_step is not None:
+        dt = case.time_step
+        courant = velocity * dt / spacing
+        viscous = nu * dt / spacing**2
+        if courant > 1.0:
+            errors.append(Problem("time_step", (
+                f"Δt = {_g(dt)} s is too long for the stream: with U = Re ν/d = {_g(velocity)} m/s and Δx = {_g(spacing)} m "
+                f"the Courant number U Δt/Δx = {_g(courant)} exceeds 1 (QSI stability limit); shorten time_step, or set it to null "
+                f"for Δt = min(C Δx/U, κ Δx²/ν) = {_g(case.model_copy(update={'time_step': None}).resolved_time_step())} s")))
+        elif PEAK_SPEED_FACTOR * courant > LOCAL_COURANT_LIMIT:
+            warnings.append(Problem("time_step", (
+                f"Δt = {_g(dt)} s gives a local Courant number ≈ {PEAK_SPEED_FACTOR:g} U Δt/Δx = {_g(PEAK_SPEED_FACTOR * courant)} beside the cylinder, "
+                f"above {LOCAL_COURANT_LIMIT:g}: there the combined advection–viscous stability limit is tighter than κ = {VISCOUS_NUMBER_LIMIT:g} "
+                f"(measured κ_max 0.125 at c = 0.5, 0.06 at c = 0.7; mics_core.cases.fixed_cylinder)")))
+        if viscous > VISCOUS_NUMBER_LIMIT:
+            errors.append(Problem("time_step", (
+                f"Δt = {_g(dt)} s is too long for the viscous term: with ν = {_g(nu)} m²/s and Δx = {_g(spacing)} m the viscous number "
+                f"ν Δt/Δx² = {_g(viscous)} exceeds {VISCOUS_NUMBER_LIMIT:g} (the explicit predictor's limit measured with the cylinder in place; "
+                f"κ = 0.2 blew up within 30 steps even at Re = 1–5); use Δt ≤ {_g(VISCOUS_NUMBER_LIMIT * spacing**2 / nu)} s")))
+    else:
+        if case.viscous_number > VISCOUS_NUMBER_LIMIT:
+            errors.append(Problem("viscous_number", (
+                f"κ = {_g(case.viscous_number)} exceeds {VISCOUS_NUMBER_LIMIT:g}: the predictor adds the advection and viscous increments, "
+                f"so the viscous limit ν Δt/Δx² ≤ κ is tighter than the pure-diffusion ¼; κ = 0.2 blew up within 30 steps even at Re = 1–5 "
+                f"(mics_core.cases.fixed_cylinder)")))
+        if PEAK_SPEED_FACTOR * case.courant_number > LOCAL_COURANT_LIMIT:
+            warnings.append(Problem("courant_number", (
+                f"C = {_g(case.courant_number)} gives a local Courant number ≈ {_g(PEAK_SPEED_FACTOR * case.courant_number)} beside the cylinder "
+                f"(peak speed ≈ {PEAK_SPEED_FACTOR:g} U), above {LOCAL_COURANT_LIMIT:g}: the combined stability limit then needs κ below "
+                f"{VISCOUS_NUMBER_LIMIT:g} (measured κ_max 0.125 at c = 0.5, 0.06 at c = 0.7); C = 0.4 with κ = 0.2 blew up within 10 steps")))
+    if case.density_ratio > 10.0:
+        warnings.append(Problem("density_ratio", (
+            f"σ/ρ_f = {_g(case.density_ratio)}: the eq. (15) force on a held cylinder depends on the density assigned to it "
+            f"(docs/validation_drag.md, Re = 40, 10 cells per d: C_d = 1.53 at σ/ρ_f = 2.5, 1.61 at 10, 2.49 at 1000)")))
+    if case.pressure is not None and case.divergence_tolerance != _CORE_CYLINDER.divergence_tolerance:
+        warnings.append(Problem("divergence_tolerance", "divergence_tolerance is not used when a pressure section is given (pressure.divergence_tolerance, in 1/s, applies)"))
+    if not errors:
+        steps = case.steps()
+        if steps > CYLINDER_STEPS_WARNING:
+            dt = case.resolved_time_step()
+            limit = "the viscous limit κ Δx²/ν" if case.time_step is None and dt < case.courant_number * spacing / velocity else "the time step"
+            warnings.append(Problem("duration", (
+                f"{steps} steps for {_g(case.duration)} d/U: {limit} makes Δt = {_g(dt)} s, {_g(case.diameter / velocity / dt)} steps per d/U "
+                f"at Re = {_g(case.reynolds)}; this case is expensive (cost ∝ steps × cells)")))
+    return errors, warnings
+
+
+def _incipient_problems(case: IncipientMotionCaseSpec) -> tuple[list[Problem], list[Problem]]:
+    """Cross-field checks of an incipient-motion case (module docstring)."""
+    errors: list[Problem] = []
+    warnings: list[Problem] = []
     n = case.cells_per_diameter
     if n < 4:
         errors.append(Problem("cells_per_diameter", f"{n} cells per particle diameter cannot represent a disc on the grid; at least 4 are needed"))
@@ -350,17 +533,25 @@ class StudySpec(BaseModel):
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", description="Study name; the default output directory is runs/<name> [identifier].")
     description: str = Field("", description="Free text [text].")
     study_type: Literal["sweep", "threshold_search"] = Field("sweep", description="'sweep' runs every case of the sweep; 'threshold_search' bisects the pressure-drop ratio for each sweep case [choice].")
-    case_type: Literal["incipient_motion"] = Field("incipient_motion", description="Which core case the base case describes [choice].")
-    case: IncipientMotionCaseSpec = Field(default_factory=IncipientMotionCaseSpec, description="The base case (same fields as a standalone case YAML).")
+    case_type: Literal["incipient_motion", "fixed_cylinder"] = Field("incipient_motion", description="Which core case the base case describes: 'incipient_motion' (SPEC §8) or 'fixed_cylinder' (the paper's Fig. 1) [choice].")
+    case: IncipientMotionCaseSpec | FixedCylinderCaseSpec | None = Field(None, description="The base case (same fields as a standalone case YAML of case_type); null or absent = the defaults.")
     sweep: SweepSpec = Field(default_factory=SweepSpec, description="Sweep axes.")
     execution: ExecutionSpec = Field(default_factory=ExecutionSpec, description="Execution settings.")
     output: OutputSpec = Field(default_factory=OutputSpec, description="Output settings.")
     search: ThresholdSearchSpec | None = Field(None, description="Threshold-search settings (required when study_type is threshold_search).")
 
-    @field_validator("case", mode="before")
+    @field_validator("case", mode="wrap")
     @classmethod
-    def _case_mapping(cls, value: Any) -> Any:
-        return {} if value is None else value
+    def _case_of_its_type(cls, value: Any, handler: Any, info: ValidationInfo) -> Any:
+        """Validate the case with the model of ``case_type`` (errors keep the path case.<key>)."""
+        model = CASE_SPECS.get(info.data.get("case_type"))  # type: ignore[arg-type]
+        if model is None:  # case_type itself is invalid and reported; do not guess a model
+            return None
+        if isinstance(value, model):
+            return value
+        if isinstance(value, BaseModel):
+            value = value.model_dump(mode="json")
+        return model.model_validate({} if value is None else value)
 
     def output_directory(self) -> Path:
         return Path(self.output.directory) if self.output.directory else Path("runs") / self.name
@@ -372,14 +563,31 @@ class StudySpec(BaseModel):
 
 
 def parameter_paths(model: type[BaseModel] = IncipientMotionCaseSpec, prefix: str = "") -> dict[str, Any]:
-    """Every leaf parameter of a case model: dotted path → its pydantic FieldInfo."""
+    """Every leaf parameter of a case model: dotted path → its pydantic FieldInfo.
+
+    Nested models are entered, also optional ones (``pressure: PressureSpec | None`` of the fixed
+    cylinder gives ``pressure.solver_tolerance`` …; see :func:`nullable_parameter_paths`).
+    """
     paths: dict[str, Any] = {}
     for name, info in model.model_fields.items():
-        annotation = info.annotation
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            paths.update(parameter_paths(annotation, f"{prefix}{name}."))
+        nested = _nested_model(info.annotation)
+        if nested is not None:
+            paths.update(parameter_paths(nested, f"{prefix}{name}."))
         else:
             paths[f"{prefix}{name}"] = info
+    return paths
+
+
+def nullable_parameter_paths(model: type[BaseModel], prefix: str = "", inside_optional: bool = False) -> set[str]:
+    """Leaf paths that can be absent: inside a nested model that may be null (e.g. ``pressure.*``)."""
+    paths: set[str] = set()
+    for name, info in model.model_fields.items():
+        nested = _nested_model(info.annotation)
+        if nested is not None:
+            optional = inside_optional or type(None) in typing.get_args(info.annotation)
+            paths |= nullable_parameter_paths(nested, f"{prefix}{name}.", optional)
+        elif inside_optional:
+            paths.add(f"{prefix}{name}")
     return paths
 
 
@@ -490,8 +698,12 @@ def _model_at(root: type[BaseModel], location: tuple[Any, ...]) -> type[BaseMode
     return model
 
 
-def validation_problems(error: ValidationError, root: type[BaseModel] = None, prefix: str = "") -> list[Problem]:
-    """One Problem per pydantic error, with the key path and the offending input."""
+def validation_problems(error: ValidationError, root: type[BaseModel] = None, prefix: str = "",
+                        case_model: type[BaseModel] | None = None) -> list[Problem]:
+    """One Problem per pydantic error, with the key path and the offending input.
+
+    ``case_model``: the model of the study's ``case`` section (by its case_type), for 'did you mean'.
+    """
     root = root or StudySpec
     problems = []
     for item in error.errors(include_url=False):
@@ -501,7 +713,10 @@ def validation_problems(error: ValidationError, root: type[BaseModel] = None, pr
         if kind == "extra_forbidden":
             parent = format_location(location[:-1], prefix)
             message = f"unknown key '{location[-1]}'" + (f" in {parent}" if parent else "")
-            model = _model_at(root, location[:-1])
+            if case_model is not None and root is StudySpec and location[:1] == ("case",):
+                model = _model_at(case_model, location[1:-1])
+            else:
+                model = _model_at(root, location[:-1])
             if model is not None:
                 close = difflib.get_close_matches(str(location[-1]), list(model.model_fields), n=1, cutoff=0.6)
                 if close:
@@ -530,7 +745,8 @@ def validate_study_data(data: Any, source: str) -> LoadedStudy:
     try:
         study = StudySpec.model_validate(data)
     except ValidationError as error:
-        raise SpecError(source, validation_problems(error)) from None
+        case_model = CASE_SPECS.get(data.get("case_type", "incipient_motion")) if isinstance(data.get("case_type", "incipient_motion"), str) else None
+        raise SpecError(source, validation_problems(error, case_model=case_model)) from None
     errors, warnings = study_problems(study)
     if errors:
         raise SpecError(source, errors)
@@ -545,27 +761,30 @@ def load_study(path: str | Path) -> LoadedStudy:
     return validate_study_data(read_yaml(Path(path)), str(path))
 
 
-def load_case_spec(path: str | Path) -> IncipientMotionCaseSpec:
-    """Read and validate a standalone case YAML (just the case's keys) → pydantic model."""
+def load_case_spec(path: str | Path, case_type: str = "incipient_motion") -> BaseModel:
+    """Read and validate a standalone case YAML (just the case's keys) → pydantic model of ``case_type``."""
     source = str(path)
+    if case_type not in CASE_SPECS:
+        raise SpecError(source, [Problem("", f"unknown case type '{case_type}'; known: {', '.join(CASE_SPECS)}")])
+    model = CASE_SPECS[case_type]
     data = read_yaml(Path(path))
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise SpecError(source, [Problem("", f"a case must be a mapping of keys, got {type(data).__name__}")])
     try:
-        case = IncipientMotionCaseSpec.model_validate(data)
+        case = model.model_validate(data)
     except ValidationError as error:
-        raise SpecError(source, validation_problems(error, IncipientMotionCaseSpec)) from None
+        raise SpecError(source, validation_problems(error, model)) from None
     errors, _ = case_problems(case)
     if errors:
         raise SpecError(source, errors)
     return case
 
 
-def load_case(path: str | Path) -> IncipientMotionCase:
-    """Read and validate a standalone case YAML → the core's frozen ``IncipientMotionCase``."""
-    return load_case_spec(path).to_core()
+def load_case(path: str | Path, case_type: str = "incipient_motion") -> IncipientMotionCase | FixedCylinderCase:
+    """Read and validate a standalone case YAML → the core's frozen dataclass (``IncipientMotionCase`` by default)."""
+    return load_case_spec(path, case_type).to_core()
 
 
 def case_warnings(case: BaseModel, source: str = "case") -> list[str]:
@@ -579,6 +798,10 @@ def study_problems(study: StudySpec) -> tuple[list[Problem], list[Problem]]:
     errors: list[Problem] = []
     warnings: list[Problem] = []
     case_model = CASE_SPECS[study.case_type]
+    if study.study_type == "threshold_search" and study.case_type != "incipient_motion":
+        return [Problem("study_type", (
+            f"threshold_search bisects the pressure-drop ratio at which a bed particle starts to roll: it is only valid "
+            f"with case_type: incipient_motion, not {study.case_type}; use study_type: sweep"))], warnings
     base_errors, base_warnings = case_problems(study.case)
     errors += [Problem("case." + p.path, p.message) for p in base_errors]
     warnings += [Problem("case." + p.path, p.message) for p in base_warnings]
@@ -666,6 +889,6 @@ def study_json_schema() -> dict[str, Any]:
     return StudySpec.model_json_schema()
 
 
-def case_json_schema() -> dict[str, Any]:
-    """JSON schema of a standalone case YAML."""
-    return IncipientMotionCaseSpec.model_json_schema()
+def case_json_schema(case_type: str = "incipient_motion") -> dict[str, Any]:
+    """JSON schema of a standalone case YAML of ``case_type``."""
+    return CASE_SPECS[case_type].model_json_schema()

@@ -21,6 +21,18 @@ units in its schema metadata (``mics.units``, JSON) and in every field's metadat
 * ``convergence`` — where cells_per_diameter is swept with ≥ 3 values: per group of the other swept
   parameters and per quantity (t_C1, t_D, onset_shields), Richardson extrapolation and GCI.
 * ``threshold_search`` — for threshold-search studies: bracket, runs and status per group.
+
+A study of ``case_type: fixed_cylinder`` gets instead (dispatch in :func:`build_tables`):
+
+* ``drag`` — one row per case: id, status, attempts, error, code version, wall time; every case
+  parameter (Re, cells per diameter, upstream/downstream/height in d, σ/ρ_f, coupling scheme …);
+  U, Δx, d/U, blockage d/H, domain length, grid cells; window means of C_d (eq. 15 force), C_l and
+  the momentum-exchange C_d, drift, lift amplitude, St (zero crossings, FFT), control-volume C_d,
+  Δt, cells, step-loop wall time; the White fit 1 + 10 Re^(−2/3) and C_d over it, Dennis & Chang /
+  Fornberg C_d where tabulated and the ratios, Williamson's St for Re ≥ 47 and St over it;
+  ``shedding_detected``.
+* ``time_series`` — long format: case_id, step, time [s], time_convective (t U/d), variable
+  (drag_coefficient, lift_coefficient and their momentum-exchange twins), value, unit.
 """
 
 from __future__ import annotations
@@ -29,6 +41,7 @@ import io
 import json
 import math
 import re
+import typing
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -38,7 +51,7 @@ import pandas as pd
 from mics_core.cases.incipient_motion import TIME_SERIES_UNITS
 
 from . import extract
-from .spec import CASE_SPECS, parameter_paths
+from .spec import CASE_SPECS, nullable_parameter_paths, parameter_paths
 
 STRING = "string"
 TABLES_DIRECTORY = "tables"
@@ -69,14 +82,22 @@ def _unit_from_description(description: str | None) -> str:
 
 
 def parameter_columns(case_type: str = "incipient_motion") -> dict[str, tuple[str, str, str]]:
-    """Case parameter → (dtype, unit, description), from the pydantic model's fields."""
+    """Case parameter → (dtype, unit, description), from the pydantic model's fields.
+
+    Pairs (tuples, e.g. ``centre_offset``) are strings holding JSON; parameters inside an optional
+    section (``pressure.*`` of the fixed cylinder) are nullable.
+    """
     columns: dict[str, tuple[str, str, str]] = {}
-    for path, info in parameter_paths(CASE_SPECS[case_type]).items():
+    model = CASE_SPECS[case_type]
+    nullable = nullable_parameter_paths(model)
+    for path, info in parameter_paths(model).items():
         annotation = info.annotation
         arguments = getattr(annotation, "__args__", ())
-        optional = type(None) in arguments
+        optional = type(None) in arguments or path in nullable
         base = next((a for a in arguments if a is not type(None)), annotation) if arguments else annotation
-        if base is bool:
+        if typing.get_origin(annotation) in (tuple, list):
+            dtype = STRING
+        elif base is bool:
             dtype = "boolean" if optional else "bool"
         elif base is int:
             dtype = "Int64" if optional else "int64"
@@ -206,6 +227,101 @@ def time_series_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarra
                                        "unit": TIME_SERIES_UNITS.get(variable, "unknown")}))
     frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(TIME_SERIES_COLUMNS))
     return _apply_dtypes(frame, TIME_SERIES_COLUMNS), dict(TIME_SERIES_COLUMNS)
+
+
+# ----------------------------------------------------------------------------------------------
+# Fixed cylinder: the drag table and its time series
+# ----------------------------------------------------------------------------------------------
+
+PRIMARY_TABLES = {"incipient_motion": "summary", "fixed_cylinder": "drag"}
+"""Case type → the one-row-per-case table of its studies."""
+
+
+def primary_table(case_type: str) -> str:
+    """Name of the one-row-per-case table of a study of ``case_type`` ('summary' or 'drag')."""
+    return PRIMARY_TABLES.get(case_type, "summary")
+
+
+def drag_columns() -> dict[str, tuple[str, str, str]]:
+    """Column metadata of the ``drag`` table (identity, parameters, derived, results, references)."""
+    columns = dict(IDENTITY_COLUMNS)
+    columns["error_kind"] = (STRING, "", "diverged | error | timeout | crashed (failed cases)")
+    columns["steps"] = ("Int64", "1", "time steps of the run")
+    columns["elapsed_seconds"] = ("float64", "s", "wall-clock time of the solver call (set-up included)")
+    columns.update(parameter_columns("fixed_cylinder"))
+    for name in ("velocity", "grid_spacing", "convective_time", "blockage", "domain_length", "grid_cells_x", "grid_cells_y"):
+        unit, description = extract.CYLINDER_DERIVED[name]
+        columns[name] = ("float64", unit, description)
+    for name, (unit, description) in extract.CYLINDER_STATISTICS.items():
+        columns[name] = ("float64", unit, description)
+    for name, (unit, description) in extract.CYLINDER_DERIVED.items():
+        if name not in columns:
+            columns[name] = ("float64", unit, description)
+    columns["shedding_detected"] = ("bool", "", "a Strouhal number was measured (lift oscillates with >= 2 periods in the window)")
+    return columns
+
+
+def drag_frame(records: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict[str, tuple[str, str, str]]]:
+    """One row per fixed-cylinder case → (frame, column metadata); see :func:`drag_columns`."""
+    columns = drag_columns()
+    rows = []
+    for record in records:
+        case = record.get("case") or {}
+        status = record.get("status") or {}
+        result = record.get("result") or {}
+        error = status.get("error") or {}
+        failed = record.get("state") == "failed"
+        row: dict[str, Any] = {
+            "case_id": record["case_id"],
+            "status": record.get("state") or status.get("state"),
+            "attempts": int(status.get("attempts", 0) or 0),
+            "error_kind": error.get("kind") if failed else None,
+            "error_message": _first_line(error.get("message")) if failed else None,
+            "code_version": result.get("code_version"),
+            "elapsed_seconds": extract.as_float(result.get("elapsed_seconds")),
+            "steps": result.get("steps"),
+        }
+        row.update({key: json.dumps(value) if isinstance(value, (list, tuple)) else value for key, value in _flatten(case).items()})
+        statistics = {name: extract.as_float((result.get("statistics") or {}).get(name)) for name in extract.CYLINDER_STATISTICS}
+        row.update(statistics)
+        row.update(extract.cylinder_derived(case, statistics))  # recomputed from the case: also for failed cases
+        row["shedding_detected"] = bool(math.isfinite(statistics["strouhal"]))
+        rows.append(row)
+    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(columns))
+    return _apply_dtypes(frame, columns), columns
+
+
+CYLINDER_TIME_SERIES_COLUMNS = {
+    "case_id": (STRING, "", "case id"),
+    "step": ("int64", "1", "time step"),
+    "time": ("float64", "s", "time after the impulsive start"),
+    "time_convective": ("float64", "1", "the same in convective times, t U/d"),
+    "variable": (STRING, "", "drag_coefficient | lift_coefficient | drag_coefficient_momentum_exchange | lift_coefficient_momentum_exchange"),
+    "value": ("float64", "see unit column", "value of the variable"),
+    "unit": (STRING, "", "unit of the value"),
+}
+
+
+def cylinder_time_series_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarray]]]) -> tuple[pd.DataFrame, dict]:
+    """Long-format C_d, C_l histories: one row per (case, step, variable)."""
+    parts = []
+    for case_id, series in series_by_case:
+        if not series or "time" not in series:
+            continue
+        time = np.asarray(series["time"], dtype=float)
+        steps = np.asarray(series.get("step", np.arange(1, len(time) + 1)), dtype=np.int64)
+        convective = np.asarray(series.get("time_convective", np.full(time.shape, np.nan)), dtype=float)
+        for variable, values in series.items():
+            if variable in ("step", "time", "time_convective"):
+                continue
+            values = np.asarray(values, dtype=float)
+            if values.shape != time.shape:
+                continue
+            parts.append(pd.DataFrame({"case_id": case_id, "step": steps, "time": time, "time_convective": convective,
+                                       "variable": variable, "value": values,
+                                       "unit": extract.CYLINDER_TIME_SERIES_UNITS.get(variable, "unknown")}))
+    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(CYLINDER_TIME_SERIES_COLUMNS))
+    return _apply_dtypes(frame, CYLINDER_TIME_SERIES_COLUMNS), dict(CYLINDER_TIME_SERIES_COLUMNS)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -427,6 +543,13 @@ def build_tables(study_directory: str | Path) -> dict[str, list[Path]]:
     output = study_directory / TABLES_DIRECTORY
     extra = {"study": study.get("name"), "swept": swept}
     written: dict[str, list[Path]] = {}
+    if case_type == "fixed_cylinder":
+        drag, drag_columns = drag_frame(records)
+        written["drag"] = write_table(drag, drag_columns, output / "drag", formats, "drag", extra)
+        if want_series:
+            frame, columns = cylinder_time_series_frame((r["case_id"], r.get("time_series")) for r in records if r.get("time_series"))
+            written["time_series"] = write_table(frame, columns, output / "time_series", formats, "time_series", extra)
+        return written
     summary, summary_columns = summary_frame(records, case_type)
     written["summary"] = write_table(summary, summary_columns, output / "summary", formats, "summary", extra)
     if want_series:
