@@ -203,6 +203,7 @@ class IncipientMotionCaseSpec(BaseModel):
     forcing_steps: int = Field(_CORE_CASE.forcing_steps, ge=1, description="Maximum number of forcing steps [1] (paper 2000).")
     gravity_placement: GravityPlacement = Field(_CORE_CASE.gravity_placement, description="Where the submerged weight acts: 'particle_equation' (default) or 'grid' [choice, SPEC §2].")
     reference_velocity: ReferenceVelocity = Field(_CORE_CASE.reference_velocity, description="U_ref of F_D*: 'centre_height' (default) or 'mean_over_height' [choice, SPEC §8].")
+    coupling_scheme: CouplingScheme = Field(_CORE_CASE.coupling_scheme, description="Coupled-step order: 'explicit' (the paper's, default) or 'rigid_predictor' (rigid motion imposed before the pressure solve, momentum-exchange force) [choice, SPEC §8a].")
     contact: ContactSpec = Field(default_factory=ContactSpec, description="DEM contact law (SPEC §6).")
     pressure: PressureSpec = Field(default_factory=PressureSpec, description="Pressure solver settings (SPEC §4.3).")
     settling: SettlingSpec = Field(default_factory=SettlingSpec, description="Phase 1 settling settings.")

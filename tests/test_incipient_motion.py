@@ -115,3 +115,13 @@ def test_moment_balance_with_fluid_torque_is_recorded(paper):
     # the shear flow over the disc turns it in the rolling (clockwise) direction once forced
     assert np.median(ts["fluid_torque"][1:]) < 0
     assert paper.events["t_D_torque"] <= paper.events["t_C1"]
+
+
+def test_momentum_exchange_force_is_recorded_next_to_eq15(paper):
+    ts, fg = paper.time_series, paper.setup.submerged_weight
+    # both force measures see the same forcing: the same sign and within 20 % of each other once forced
+    forced = slice(10, 200)
+    ratio = ts["drag_momentum_exchange"][forced] / ts["drag"][forced]
+    assert np.all(ratio > 0.8) and np.all(ratio < 1.2)
+    # at rest both are negligible
+    assert abs(ts["lift_momentum_exchange"][0]) < 0.01 * fg

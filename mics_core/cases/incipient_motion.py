@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
+from ..coupling import CouplingScheme
 from ..parameters import ContactParameters, GravityPlacement, PressureSettings
 
 
@@ -75,6 +76,8 @@ class IncipientMotionCase:
         Δt is 0.08 on this scale); the run still checks max|u|Δt/Δx ≤ 1 every step.
     forcing_steps : maximum number of forcing steps (paper 2000).
     gravity_placement : SPEC §2 choice. reference_velocity : SPEC §8 choice.
+    coupling_scheme : the paper's explicit order (default) or the rigid predictor with the
+        momentum-exchange force (:class:`mics_core.coupling.CouplingScheme`, SPEC §8a).
     contact, pressure, settling, onset : nested settings.
     snapshot_interval : write field snapshots every this many forcing steps (0 = none).
     """
@@ -97,6 +100,7 @@ class IncipientMotionCase:
     forcing_steps: int = 2000
     gravity_placement: GravityPlacement = GravityPlacement.PARTICLE_EQUATION
     reference_velocity: ReferenceVelocity = ReferenceVelocity.CENTRE_HEIGHT
+    coupling_scheme: CouplingScheme = CouplingScheme.EXPLICIT
     contact: ContactParameters = field(default_factory=ContactParameters)
     pressure: PressureSettings = field(default_factory=PressureSettings)
     settling: SettlingSettings = field(default_factory=SettlingSettings)
@@ -111,6 +115,8 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "time_normalised": "1 (t/sqrt(d/g))",
     "drag": "N/m",  # F_D = f_x of eq. (15)
     "lift": "N/m",  # F_L = f_y
+    "drag_momentum_exchange": "N/m",  # x-component of the SPEC §8a momentum-exchange force
+    "lift_momentum_exchange": "N/m",  # its y-component
     "submerged_weight": "N/m",  # |F_G| = (σ − ρ_f) g π d²/4
     "drag_normalised": "1 (F_D/|F_G|)",
     "lift_normalised": "1 (F_L/|F_G|)",
@@ -389,7 +395,8 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     contact_state = ContactState.empty()
 
     def advance(boundaries, phase: str) -> CoupledStepReport:
-        report = coupled_step(state, particles, contact_state, grid, boundaries, fluid, settings, case.contact, workspace)
+        report = coupled_step(state, particles, contact_state, grid, boundaries, fluid, settings, case.contact, workspace,
+                              case.coupling_scheme)
         check_step(report.fluid, settings, phase)
         return report
 
@@ -433,6 +440,8 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
         fluid_report = report.fluid
         values = {
             "step": state.step, "time": state.time, "drag": drag, "lift": lift, "fluid_torque": torque,
+            "drag_momentum_exchange": report.momentum_exchange_force[m, 0],
+            "lift_momentum_exchange": report.momentum_exchange_force[m, 1],
             "submerged_weight": weight,
             "reference_velocity": u_ref,
             "support_force_upstream": contacts.normal_force_between(m, up),
