@@ -47,7 +47,7 @@ Fixed cylinder (U = Re ν/d, Δx = d/N; see :mod:`mics_core.cases.fixed_cylinder
   A warning when the local Courant number beside the cylinder, ≈ 1.5 U Δt/Δx, exceeds 0.45 (there
   the stable κ falls to 0.125 at c = 0.5 and 0.06 at c = 0.7).
 * **Averaging window** ≤ duration (both in convective times d/U).
-* Warnings: σ/ρ_f > 10 (the eq. 15 force on a held cylinder depends on it, docs/validation_drag.md);
+* Warnings: σ/ρ_f > 10 (the eq. 15 force on a held cylinder depends on it, docs/validation.md §4);
   ``divergence_tolerance`` set while a ``pressure`` section replaces it; more than 100 000 steps.
 * ``study_type: threshold_search`` is only valid with ``case_type: incipient_motion``.
 
@@ -358,7 +358,7 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
     if n < 4:
         errors.append(Problem("cells_per_diameter", f"{n} cells per cylinder diameter cannot represent the cylinder on the grid; at least 4 are needed"))
     elif n < 8:
-        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the eq. (15) drag is then uncertain by more than ~10 % (SPEC §8a; docs/validation_drag.md covers 10–20 cells per diameter)"))
+        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the eq. (15) drag is then uncertain by more than ~10 % (SPEC §8a; docs/validation.md §4 covers 10–20 cells per diameter)"))
     for name, length in (("upstream", case.upstream + case.downstream), ("height", case.height)):
         cells = length * n
         if abs(cells - round(cells)) > 1e-9:
@@ -405,7 +405,7 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
     if case.density_ratio > 10.0:
         warnings.append(Problem("density_ratio", (
             f"σ/ρ_f = {_g(case.density_ratio)}: the eq. (15) force on a held cylinder depends on the density assigned to it "
-            f"(docs/validation_drag.md, Re = 40, 10 cells per d: C_d = 1.53 at σ/ρ_f = 2.5, 1.61 at 10, 2.49 at 1000)")))
+            f"(docs/validation.md §4, Re = 40, 10 cells per d: C_d = 1.53 at σ/ρ_f = 2.5, 1.61 at 10, 2.49 at 1000)")))
     if case.pressure is not None and case.divergence_tolerance != _CORE_CYLINDER.divergence_tolerance:
         warnings.append(Problem("divergence_tolerance", "divergence_tolerance is not used when a pressure section is given (pressure.divergence_tolerance, in 1/s, applies)"))
     if not errors:

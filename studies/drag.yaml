@@ -15,7 +15,7 @@
 # 33 at Re ≥ 30. Low-Re runs are therefore shorter in d/U (at Re 1 one d/U is also one viscous time
 # d²/ν, and the near field has settled after a few) and longer ones would cost proportionally more.
 #
-# What to expect at this resolution (docs/validation_drag.md, same box unless noted): C_d within a few
+# What to expect at this resolution (docs/validation.md §4, same box unless noted): C_d within a few
 # per cent of Dennis & Chang / Fornberg at Re 20–40 (Re 40: 1.48 at 40 d/U against 1.522 / 1.498;
 # 10 → 15 → 20 cells per d moved it by < 1 % in a 24 d high box), ≈ −6 % at Re 5 (3.87 against 4.116).
 # At Re 1–2 there is no tabulated reference and the free-slip walls at ±8 d (d/H = 0.0625) confine the

@@ -1,7 +1,7 @@
 """Coupled step (SPEC.md §3 steps 5–8, mics_core.coupling): rest states, a disc carried by the flow,
 force variants (SPEC §8a) and the fixed cylinder's density independence.
 
-Measured numbers behind the tolerances are in docs/validation_drag.md (regenerate with
+Measured numbers behind the tolerances are in docs/validation.md §4 (regenerate with
 ``python validation/coupled_measurements.py``). Fast tests run by default; ``slow`` ones with
 ``pytest -m slow``.
 """
@@ -48,7 +48,7 @@ def test_resting_disc_grid_gravity_balance_and_measured_spurious_support():
     * the grid body force integrated with the eq. (15) weights is −0.949 F_G (partially covered cells
       carry (1 − ρ_f/ρ_c) g < (1 − ρ_f/σ) g), so the contacts carry only 0.793 F_G.
 
-    If a change moves these numbers, the flaw changed: update docs/validation_drag.md with it.
+    If a change moves these numbers, the flaw changed: update docs/validation.md §4 with it.
     """
     r = resting_disc(GravityPlacement.GRID, time_step=2e-4, settle_time=0.04, hold_steps=1000)
     assert r["drift"] < 1e-4
@@ -125,10 +125,10 @@ def test_fixed_cylinder_force_variants_are_reported_and_close_at_neutral_density
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured (Re = 40, 20 cells/d, t = 10 d/U): C_d = 1.520 / 1.606 / 1.996 for "
-                   "σ/ρ_f = 2.5 / 10 / 1000 (+5.6 %, +31 %); cause: partially covered cells (docs/validation_drag.md)")
+                   "σ/ρ_f = 2.5 / 10 / 1000 (+5.6 %, +31 %); cause: partially covered cells (docs/validation.md §4)")
 def test_fixed_cylinder_drag_does_not_depend_on_its_density():
     """A fixed cylinder's drag must not depend on the density assigned to it (within 1 %). It does, with
-    the paper's coupling: see the xfail reason and docs/validation_drag.md."""
+    the paper's coupling: see the xfail reason and docs/validation.md §4."""
     drags = []
     for sigma in (2.5, 10.0, 1000.0):
         case = FixedCylinderCase(reynolds=40, cells_per_diameter=20, upstream=8, downstream=16, height=16,

@@ -1,4 +1,4 @@
-"""Coupled-step measurements reported in docs/validation_drag.md (resting disc, neutrally buoyant disc).
+"""Coupled-step measurements reported in docs/validation.md §4 (resting disc, neutrally buoyant disc).
 
     python validation/coupled_measurements.py            # prints the markdown tables (≈ 2 min)
 

@@ -8,10 +8,10 @@ One command regenerates everything (runs that already have a result file are ski
 
 Each run is a :class:`mics_core.cases.fixed_cylinder.FixedCylinderCase`; its summary and (sub-sampled)
 C_d, C_l time series go to ``validation/results/<name>.json``. The report writes
-``<out>/validation_drag_tables.md`` (tables, merged by hand into docs/validation_drag.md) and
+``<out>/validation_drag_tables.md`` (all tables; the key ones are in docs/validation.md §4) and
 ``<out>/figures/fig1_drag.png``.
 
-Groups (see docs/validation_drag.md for why these sizes):
+Groups (see docs/validation.md §4 for why these sizes):
 
 * ``density``  — Re = 40, σ/ρ_f = 2.5, 10, 1000, 20 and 10 cells per d, 10 d/U (SPEC §8a).
 * ``scheme``   — the same with ``CouplingScheme.RIGID_PREDICTOR``.
@@ -55,7 +55,7 @@ FORNBERG = {20: 2.00, 40: 1.498}
 
 
 def _case(re, cells, up, down, height, **kw) -> FixedCylinderCase:
-    kappa = 0.1  # κ = 0.2 at Re < 10 blew up within 30 steps (Courant guard), see docs/validation_drag.md
+    kappa = 0.1  # κ = 0.2 at Re < 10 blew up within 30 steps (Courant guard), see docs/validation.md §4
     duration = kw.pop("duration")
     return FixedCylinderCase(reynolds=float(re), cells_per_diameter=cells, upstream=up, downstream=down,
                              height=height, viscous_number=kappa, courant_number=0.3, duration=duration,

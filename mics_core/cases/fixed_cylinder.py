@@ -46,7 +46,7 @@ Set-up [choices]
           change of the particle's own momentum (zero for a fixed particle);
         - ``drag_control_volume`` — the steady momentum balance of boxes around the cylinder at the end of
           the run (:func:`control_volume_force`), independent of how the particle is represented.
-      Measured (docs/validation_drag.md): the momentum exchange agrees with the control-volume balance
+      Measured (docs/validation.md §4): the momentum exchange agrees with the control-volume balance
       within 0.1–3 %, eq. (15) is 10–15 % lower at 10–20 cells per d.
 
 Sources: Dennis & Chang (1970), Fornberg (1980) (steady C_d), White (1991) fit C_d ≈ 1 + 10 Re^(−2/3)
