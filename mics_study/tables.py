@@ -209,24 +209,32 @@ TIME_SERIES_COLUMNS = {
 }
 
 
-def time_series_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarray]]]) -> tuple[pd.DataFrame, dict]:
-    """Long-format time series: one row per (case, step, variable)."""
+def _long_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarray]]], columns: Mapping, units: Mapping[str, str],
+                index: Sequence[str] = ("time",), first_step: int = 0) -> tuple[pd.DataFrame, dict]:
+    """Long format: one row per (case, step, variable) with the ``index`` columns (``time`` first)
+    repeated on every row; steps default to ``first_step, first_step + 1, …`` when a series has none."""
     parts = []
     for case_id, series in series_by_case:
         if not series or "time" not in series:
             continue
         time = np.asarray(series["time"], dtype=float)
-        steps = np.asarray(series.get("step", np.arange(len(time))), dtype=np.int64)
+        steps = np.asarray(series.get("step", np.arange(first_step, first_step + len(time))), dtype=np.int64)
+        repeated = {name: np.asarray(series.get(name, np.full(time.shape, np.nan)), dtype=float) for name in index}
         for variable, values in series.items():
-            if variable in ("step", "time"):
+            if variable == "step" or variable in repeated:
                 continue
             values = np.asarray(values, dtype=float)
             if values.shape != time.shape:
                 continue
-            parts.append(pd.DataFrame({"case_id": case_id, "step": steps, "time": time, "variable": variable, "value": values,
-                                       "unit": TIME_SERIES_UNITS.get(variable, "unknown")}))
-    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(TIME_SERIES_COLUMNS))
-    return _apply_dtypes(frame, TIME_SERIES_COLUMNS), dict(TIME_SERIES_COLUMNS)
+            parts.append(pd.DataFrame({"case_id": case_id, "step": steps, **repeated, "variable": variable, "value": values,
+                                       "unit": units.get(variable, "unknown")}))
+    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(columns))
+    return _apply_dtypes(frame, columns), dict(columns)
+
+
+def time_series_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarray]]]) -> tuple[pd.DataFrame, dict]:
+    """Long-format time series: one row per (case, step, variable)."""
+    return _long_frame(series_by_case, TIME_SERIES_COLUMNS, TIME_SERIES_UNITS)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -304,24 +312,8 @@ CYLINDER_TIME_SERIES_COLUMNS = {
 
 def cylinder_time_series_frame(series_by_case: Iterable[tuple[str, Mapping[str, np.ndarray]]]) -> tuple[pd.DataFrame, dict]:
     """Long-format C_d, C_l histories: one row per (case, step, variable)."""
-    parts = []
-    for case_id, series in series_by_case:
-        if not series or "time" not in series:
-            continue
-        time = np.asarray(series["time"], dtype=float)
-        steps = np.asarray(series.get("step", np.arange(1, len(time) + 1)), dtype=np.int64)
-        convective = np.asarray(series.get("time_convective", np.full(time.shape, np.nan)), dtype=float)
-        for variable, values in series.items():
-            if variable in ("step", "time", "time_convective"):
-                continue
-            values = np.asarray(values, dtype=float)
-            if values.shape != time.shape:
-                continue
-            parts.append(pd.DataFrame({"case_id": case_id, "step": steps, "time": time, "time_convective": convective,
-                                       "variable": variable, "value": values,
-                                       "unit": extract.CYLINDER_TIME_SERIES_UNITS.get(variable, "unknown")}))
-    frame = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(CYLINDER_TIME_SERIES_COLUMNS))
-    return _apply_dtypes(frame, CYLINDER_TIME_SERIES_COLUMNS), dict(CYLINDER_TIME_SERIES_COLUMNS)
+    return _long_frame(series_by_case, CYLINDER_TIME_SERIES_COLUMNS, extract.CYLINDER_TIME_SERIES_UNITS,
+                       index=("time", "time_convective"), first_step=1)
 
 
 # ----------------------------------------------------------------------------------------------
