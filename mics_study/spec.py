@@ -67,6 +67,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
+from mics_core.cases import fixed_cylinder as cylinder
 from mics_core.cases.fixed_cylinder import FixedCylinderCase
 from mics_core.cases.incipient_motion import (
     IncipientMotionCase,
@@ -263,11 +264,11 @@ class FixedCylinderCaseSpec(BaseModel):
         values["centre_offset"] = tuple(self.centre_offset)
         return FixedCylinderCase(**values)
 
-    # derived scales (the same formulas as the core dataclass, usable before the core validates)
+    # derived scales: the core's own formulas, usable before the core dataclass validates the values
     @property
     def velocity(self) -> float:
         """Free-stream speed U = Re ν/d [m/s]."""
-        return self.reynolds * self.fluid.kinematic_viscosity / self.diameter
+        return cylinder.free_stream_velocity(self.reynolds, self.fluid.kinematic_viscosity, self.diameter)
 
     @property
     def spacing(self) -> float:
@@ -278,12 +279,12 @@ class FixedCylinderCaseSpec(BaseModel):
         """Δt [s]: time_step, else min(C Δx/U, κ Δx²/ν)."""
         if self.time_step is not None:
             return self.time_step
-        h = self.spacing
-        return min(self.courant_number * h / self.velocity, self.viscous_number * h * h / self.fluid.kinematic_viscosity)
+        return min(cylinder.time_step_limits(self.reynolds, self.cells_per_diameter, self.diameter,
+                                             self.fluid.kinematic_viscosity, self.courant_number, self.viscous_number))
 
     def steps(self) -> int:
         """Steps to cover duration convective times (as the core counts them)."""
-        return int(math.ceil(self.duration * (self.diameter / self.velocity) / self.resolved_time_step() - 1e-9))
+        return cylinder.step_count(self.duration, self.diameter, self.velocity, self.resolved_time_step())
 
 
 CASE_SPECS: dict[str, type[BaseModel]] = {"incipient_motion": IncipientMotionCaseSpec, "fixed_cylinder": FixedCylinderCaseSpec}

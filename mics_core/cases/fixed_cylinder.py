@@ -72,6 +72,24 @@ from ..simulation import CourantLimitExceeded, NonFiniteState, PressureNotConver
 from ..state import FlowState, ParticleSet
 
 
+def free_stream_velocity(reynolds: float, kinematic_viscosity: float, diameter: float) -> float:
+    """U = Re ν / d [m/s]."""
+    return reynolds * kinematic_viscosity / diameter
+
+
+def time_step_limits(reynolds: float, cells_per_diameter: int, diameter: float, kinematic_viscosity: float,
+                     courant_number: float, viscous_number: float) -> tuple[float, float]:
+    """(C Δx / U, κ Δx² / ν) [s] with Δx = d / cells_per_diameter (module docstring: the two interact)."""
+    spacing = diameter / cells_per_diameter
+    velocity = free_stream_velocity(reynolds, kinematic_viscosity, diameter)
+    return courant_number * spacing / velocity, viscous_number * spacing * spacing / kinematic_viscosity
+
+
+def step_count(duration: float, diameter: float, velocity: float, time_step: float) -> int:
+    """Steps to cover ``duration`` convective times d/U with Δt = ``time_step``."""
+    return int(math.ceil(duration * (diameter / velocity) / time_step - 1e-9))
+
+
 @dataclass(frozen=True)
 class FixedCylinderCase:
     """Definition of one fixed-cylinder run. SI units unless stated.
@@ -146,7 +164,7 @@ class FixedCylinderCase:
     @property
     def velocity(self) -> float:
         """Free-stream speed U = Re ν / d [m/s]."""
-        return self.reynolds * self.fluid.kinematic_viscosity / self.diameter
+        return free_stream_velocity(self.reynolds, self.fluid.kinematic_viscosity, self.diameter)
 
     @property
     def spacing(self) -> float:
@@ -165,8 +183,8 @@ class FixedCylinderCase:
 
     def time_step_limits(self) -> tuple[float, float]:
         """(C Δx / U, κ Δx² / ν) [s]."""
-        h = self.spacing
-        return self.courant_number * h / self.velocity, self.viscous_number * h * h / self.fluid.kinematic_viscosity
+        return time_step_limits(self.reynolds, self.cells_per_diameter, self.diameter, self.fluid.kinematic_viscosity,
+                                self.courant_number, self.viscous_number)
 
     def resolved_time_step(self) -> float:
         """Δt [s]: ``time_step`` if given, else the smaller of the Courant and viscous limits."""
@@ -174,7 +192,7 @@ class FixedCylinderCase:
 
     def steps(self) -> int:
         """Number of steps to cover ``duration`` convective times."""
-        return int(math.ceil(self.duration * self.convective_time / self.resolved_time_step() - 1e-9))
+        return step_count(self.duration, self.diameter, self.velocity, self.resolved_time_step())
 
 
 @dataclass(frozen=True)
