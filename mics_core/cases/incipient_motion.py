@@ -14,11 +14,22 @@ YAML) and the names and units of what a run records. The builder and the run loo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
+from typing import Callable
 
-from ..coupling import CouplingScheme
-from ..parameters import ContactParameters, GravityPlacement, PressureSettings
+import numpy as np
+
+from .. import diagnostics as _diag
+from ..boundary import BoundaryConditions, Side
+from ..contacts import ContactState
+from ..coupling import CoupledStepReport, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
+from ..grid import Grid
+from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
+from ..simulation import SimulationDiverged, check_step
+from ..state import FlowState, ParticleSet
 
 
 class ReferenceVelocity(Enum):
@@ -155,15 +166,6 @@ EVENT_NAMES: tuple[str, ...] = ("t_D", "t_D_star", "t_D_torque", "t_C1", "t_C2")
 # Geometry and scales
 # ---------------------------------------------------------------------------------------------
 
-import math  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from ..boundary import BoundaryConditions, Side  # noqa: E402
-from ..grid import Grid  # noqa: E402
-from ..parameters import FluidProperties  # noqa: E402
-from ..state import ParticleSet  # noqa: E402
-
 
 @dataclass(frozen=True)
 class IncipientMotionSetup:
@@ -279,16 +281,6 @@ def build(case: IncipientMotionCase) -> IncipientMotionSetup:
 # ---------------------------------------------------------------------------------------------
 # The run: settling, then forcing with diagnostics every step
 # ---------------------------------------------------------------------------------------------
-
-from pathlib import Path  # noqa: E402
-from typing import Callable  # noqa: E402
-
-from .. import diagnostics as _diag  # noqa: E402
-from ..contacts import ContactState  # noqa: E402
-from ..coupling import CoupledStepReport, CoupledWorkspace, coupled_step, place_particles  # noqa: E402
-from ..parameters import SolverSettings  # noqa: E402
-from ..simulation import SimulationDiverged, check_step  # noqa: E402
-from ..state import FlowState  # noqa: E402
 
 
 class SettlingFailed(SimulationDiverged):
