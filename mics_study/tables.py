@@ -142,6 +142,24 @@ def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+def _identity_row(record: Mapping[str, Any]) -> dict[str, Any]:
+    """The columns every per-case table starts with: id, status, attempts, error, code version, timings."""
+    status = record.get("status") or {}
+    result = record.get("result") or {}
+    error = status.get("error") or {}
+    failed = record.get("state") == "failed"
+    return {
+        "case_id": record["case_id"],
+        "status": record.get("state") or status.get("state"),
+        "attempts": int(status.get("attempts", 0) or 0),
+        "error_kind": error.get("kind") if failed else None,
+        "error_message": _first_line(error.get("message")) if failed else None,
+        "code_version": result.get("code_version"),
+        "elapsed_seconds": extract.as_float(result.get("elapsed_seconds")),
+        "steps": result.get("steps"),
+    }
+
+
 def summary_frame(records: Sequence[Mapping[str, Any]], case_type: str = "incipient_motion") -> tuple[pd.DataFrame, dict[str, tuple[str, str, str]]]:
     """One row per case → (frame, column metadata {name: (dtype, unit, description)}).
 
@@ -170,19 +188,8 @@ def summary_frame(records: Sequence[Mapping[str, Any]], case_type: str = "incipi
     rows = []
     for record in records:
         case = record.get("case") or {}
-        status = record.get("status") or {}
         result = record.get("result") or {}
-        error = status.get("error") or {}
-        row: dict[str, Any] = {
-            "case_id": record["case_id"],
-            "status": record.get("state") or status.get("state"),
-            "attempts": int(status.get("attempts", 0) or 0),
-            "error_kind": error.get("kind") if record.get("state") == "failed" else None,
-            "error_message": _first_line(error.get("message")) if record.get("state") == "failed" else None,
-            "code_version": result.get("code_version"),
-            "elapsed_seconds": extract.as_float(result.get("elapsed_seconds")),
-            "steps": result.get("steps"),
-        }
+        row = _identity_row(record)
         row.update(_flatten(case))
         groups = extract.derived_groups(case)
         row.update(groups)
@@ -275,20 +282,8 @@ def drag_frame(records: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict
     rows = []
     for record in records:
         case = record.get("case") or {}
-        status = record.get("status") or {}
         result = record.get("result") or {}
-        error = status.get("error") or {}
-        failed = record.get("state") == "failed"
-        row: dict[str, Any] = {
-            "case_id": record["case_id"],
-            "status": record.get("state") or status.get("state"),
-            "attempts": int(status.get("attempts", 0) or 0),
-            "error_kind": error.get("kind") if failed else None,
-            "error_message": _first_line(error.get("message")) if failed else None,
-            "code_version": result.get("code_version"),
-            "elapsed_seconds": extract.as_float(result.get("elapsed_seconds")),
-            "steps": result.get("steps"),
-        }
+        row = _identity_row(record)
         row.update({key: json.dumps(value) if isinstance(value, (list, tuple)) else value for key, value in _flatten(case).items()})
         statistics = {name: extract.as_float((result.get("statistics") or {}).get(name)) for name in extract.CYLINDER_STATISTICS}
         row.update(statistics)
