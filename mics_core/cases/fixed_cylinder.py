@@ -47,7 +47,12 @@ Set-up [choices]
         - ``drag_control_volume`` — the steady momentum balance of boxes around the cylinder at the end of
           the run (:func:`control_volume_force`), independent of how the particle is represented.
       Measured (docs/validation.md §4): the momentum exchange agrees with the control-volume balance
-      within 0.1–3 %, eq. (15) is 10–15 % lower at 10–20 cells per d.
+      within 0.1–3 %, eq. (15) is 10–15 % lower at 10–40 cells per d. **The momentum exchange is the
+      validated drag of a held body** (the one compared with the published values); eq. (15) is the
+      paper's estimator, kept for comparison. In a steady state the gap is exactly
+      F_mx − F_15 = Σ_c (1 − α_c) ρ_f ΔV a_c: the surface forces on the fluid part of the partially
+      covered cells, which step 8 holds still as well (tests/test_force_estimators.py). That band carries
+      the velocity jump, so the gap is a fixed fraction of the force and does not vanish with refinement.
 
 Sources: Dennis & Chang (1970), Fornberg (1980) (steady C_d), White (1991) fit C_d ≈ 1 + 10 Re^(−2/3)
 (paper eq. 16), Williamson (1988) St(Re) = −3.3265/Re + 0.1816 + 1.6e−4 Re.
@@ -205,9 +210,9 @@ class FixedCylinderResult:
     time : ndarray
         t / (d/U) after each step.
     drag_coefficient, lift_coefficient : ndarray
-        C_d, C_l from eq. (15) per step.
+        C_d, C_l from the paper's eq. (15) per step (reads 10–13 % low on a held body, module docstring).
     drag_coefficient_momentum_exchange, lift_coefficient_momentum_exchange : ndarray
-        The same from the momentum removed by the rigid-motion step (SPEC §8a).
+        The same from the momentum removed by the rigid-motion step (SPEC §8a): the validated drag.
     mean_drag, mean_lift : float
         Means of C_d, C_l over the averaging window (eq. 15).
     mean_drag_momentum_exchange : float
