@@ -303,9 +303,9 @@ CONTROL_VOLUME_HALF_WIDTHS = (1, 2, 3)
 
 CYLINDER_STATISTICS: dict[str, tuple[str, str]] = {
     # name: (unit, description); read from FixedCylinderResult
-    "drag_coefficient": ("1", "mean C_d = 2 F_x/(rho_f U^2 d) over the averaging window, F from eq. (15)"),
+    "drag_coefficient": ("1", "mean C_d = 2 F_x/(rho_f U^2 d) over the averaging window, F from the paper's eq. (15) (reads 10-13 % low on a held body: docs/validation.md section 4)"),
     "lift_coefficient": ("1", "mean C_l = 2 F_y/(rho_f U^2 d) over the averaging window, eq. (15)"),
-    "drag_coefficient_momentum_exchange": ("1", "mean C_d from the momentum the rigid-motion step removes (SPEC 8a), NaN if the result lacks it"),
+    "drag_coefficient_momentum_exchange": ("1", "mean C_d from the momentum the rigid-motion step removes (SPEC 8a): the validated drag of a held body (agrees with a control-volume balance); NaN if the result lacks it"),
     "drag_drift": ("1", "relative change of C_d over the window (second half minus first half, over the mean): distance from a steady state"),
     "lift_amplitude": ("1", "(max - min)/2 of C_l over the window"),
     "strouhal": ("1", "St = f d/U from upward zero crossings of C_l over the window (NaN: no shedding or < 2 periods)"),
@@ -329,10 +329,12 @@ CYLINDER_DERIVED: dict[str, tuple[str, str]] = {
     "white_drag": ("1", "White (1991) fit 1 + 10 Re^(-2/3) (paper eq. 16)"),
     "drag_over_white": ("1", "drag_coefficient / white_drag"),
     "drag_momentum_exchange_over_white": ("1", "drag_coefficient_momentum_exchange / white_drag"),
-    "dennis_chang_drag": ("1", "Dennis & Chang (1970) C_d at this Re (NaN where not tabulated: Re 5, 10, 20, 40)"),
+    "dennis_chang_drag": ("1", "Dennis & Chang (1970) C_d at this Re (tabulated at Re 5, 10, 20, 40; NaN elsewhere)"),
     "drag_over_dennis_chang": ("1", "drag_coefficient / dennis_chang_drag"),
-    "fornberg_drag": ("1", "Fornberg (1980) C_d at this Re (NaN where not tabulated: Re 20, 40)"),
+    "drag_momentum_exchange_over_dennis_chang": ("1", "drag_coefficient_momentum_exchange / dennis_chang_drag"),
+    "fornberg_drag": ("1", "Fornberg (1980) C_d at this Re (tabulated at Re 20, 40; NaN elsewhere)"),
     "drag_over_fornberg": ("1", "drag_coefficient / fornberg_drag"),
+    "drag_momentum_exchange_over_fornberg": ("1", "drag_coefficient_momentum_exchange / fornberg_drag"),
     "williamson_strouhal": ("1", "Williamson (1988) fit St = -3.3265/Re + 0.1816 + 1.6e-4 Re, for Re >= 47 (NaN below)"),
     "strouhal_over_williamson": ("1", "strouhal / williamson_strouhal"),
 }
@@ -417,8 +419,10 @@ def cylinder_derived(case: Mapping[str, Any], statistics: Mapping[str, Any]) -> 
         "drag_momentum_exchange_over_white": drag_mx / white,
         "dennis_chang_drag": dennis_chang,
         "drag_over_dennis_chang": drag / dennis_chang,
+        "drag_momentum_exchange_over_dennis_chang": drag_mx / dennis_chang,
         "fornberg_drag": fornberg,
         "drag_over_fornberg": drag / fornberg,
+        "drag_momentum_exchange_over_fornberg": drag_mx / fornberg,
         "williamson_strouhal": williamson,
         "strouhal_over_williamson": strouhal / williamson,
     }

@@ -13,7 +13,8 @@ Written to ``<study>/figures/`` as PNG:
 
 For a fixed-cylinder (drag) study instead:
 
-* ``drag_coefficient.png`` — C_d (eq. 15 force; momentum-exchange C_d as open markers) against Re,
+* ``drag_coefficient.png`` — C_d from the momentum-exchange force (the validated drag of a held body,
+  docs/validation.md §4; the paper's eq. (15) C_d as open markers) against Re,
   log–log, one series per group of the other swept parameters, with the White (1991) fit
   C_d ≈ 1 + 10 Re^(−2/3) and a ±20 % band around it, and the steady reference values of Dennis &
   Chang (1970; Re 5, 10, 20, 40) and Fornberg (1980; Re 20, 40);
@@ -210,11 +211,13 @@ def _drag_figures(tables: Path, plan: dict, save, plt) -> None:
               label="Fornberg (1980)")
     plotted = False
     for label, group in groups(done):
-        line, = axis.plot(group["reynolds"], group["drag_coefficient"], "o-", ms=5, label=f"eq. (15): {label}")
         momentum = group["drag_coefficient_momentum_exchange"].to_numpy(float)
+        color = None
         if np.isfinite(momentum).any():
-            axis.plot(group["reynolds"], momentum, "o--", mfc="none", color=line.get_color(), alpha=0.7, ms=5,
-                      label=f"momentum exchange: {label}")
+            line, = axis.plot(group["reynolds"], momentum, "o-", ms=5, label=f"momentum exchange: {label}")
+            color = line.get_color()
+        axis.plot(group["reynolds"], group["drag_coefficient"], "o--", mfc="none", color=color, alpha=0.7, ms=5,
+                  label=f"paper's eq. (15): {label}")
         plotted = True
     if not plotted:
         axis.text(0.5, 0.5, "no finished case", transform=axis.transAxes, ha="center", va="center", color="0.4")

@@ -217,7 +217,8 @@ def test_drag_table_columns_dtypes_and_values(drag_study):
                 "drag_coefficient": "float64", "lift_coefficient": "float64", "drag_coefficient_momentum_exchange": "float64",
                 "strouhal": "float64", "strouhal_fft": "float64", "white_drag": "float64", "drag_over_white": "float64",
                 "williamson_strouhal": "float64", "strouhal_over_williamson": "float64", "dennis_chang_drag": "float64",
-                "fornberg_drag": "float64", "wall_time": "float64", "time_step_used": "float64", "drag_control_volume_2d": "float64",
+                "fornberg_drag": "float64", "drag_momentum_exchange_over_dennis_chang": "float64",
+                "drag_momentum_exchange_over_fornberg": "float64", "wall_time": "float64", "time_step_used": "float64", "drag_control_volume_2d": "float64",
                 "shedding_detected": "bool"}
     for name, dtype in expected.items():
         assert str(raw[name].dtype) == dtype, name
@@ -231,6 +232,10 @@ def test_drag_table_columns_dtypes_and_values(drag_study):
         assert row["drag_coefficient"] == pytest.approx(fake_run(case).mean_drag, rel=1e-12)
         assert row["drag_coefficient"] == pytest.approx(expected_drag(case), rel=0.03)  # transient 2 exp(-t/2 d/U) decayed
         assert row["drag_coefficient_momentum_exchange"] == pytest.approx(1.1 * row["drag_coefficient"])
+        for reference in ("dennis_chang", "fornberg"):
+            if not math.isnan(row[f"{reference}_drag"]):
+                assert row[f"drag_momentum_exchange_over_{reference}"] == pytest.approx(
+                    row["drag_coefficient_momentum_exchange"] / row[f"{reference}_drag"])
         assert row["blockage"] == pytest.approx(1 / 16) and row["domain_length"] == 24.0 and row["grid_cells_y"] == 160.0
         assert row["velocity"] == pytest.approx(re * 1e-6 / 0.01) and row["steps"] == SAMPLES
         assert row["coupling_scheme"] == "explicit" and json.loads(row["centre_offset"]) == [0.25, 0.1]
