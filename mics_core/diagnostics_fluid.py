@@ -33,6 +33,28 @@ def max_courant(velocity: np.ndarray, grid: Grid, time_step: float) -> float:
     return float(max(np.nanmax(np.abs(u[0])) * time_step / grid.dx, np.nanmax(np.abs(u[1])) * time_step / grid.dy))
 
 
+def viscous_number(viscosity: np.ndarray, density: np.ndarray, grid: Grid, time_step: float) -> float:
+    """Stability number of the explicit viscous term, Λ = max_c (μ_c/ρ_c) Δt max(4/Δx² + 2/Δy², 2/Δx² + 4/Δy²) [1].
+
+    The full stress form of :mod:`mics_core.viscous` has, at constant μ, the symbol
+    S = −(ν/h²) [[8 s_x + 4 s_y, sin θ_x sin θ_y], [sin θ_x sin θ_y, 4 s_x + 8 s_y]] (s = sin²(θ/2), Δx = Δy = h;
+    the factor 8 is the 2μ ∂_x u_x of σ_xx), largest in magnitude for the grid-scale mode θ = (π, π):
+    12 ν/h², twice ν Δt (4/Δx² + 2/Δy²) in general. Euler (FTCS) is stable for Λ ≤ 1, i.e. ν Δt/h² ≤ 1/6 —
+    not the ¼ of the 5-point Laplacian. Measured on Taylor–Green (16², Courant 0.003): Λ = 0.99 runs
+    1500 steps on the exact solution, Λ = 1.035 blows up at step 630 (tests/test_fluid_cases.py).
+
+    Parameters
+    ----------
+    viscosity : ndarray (nx+2G, ny+2G) [Pa·s]
+    density : ndarray (nx+2G, ny+2G) [kg/m³]
+    grid : Grid
+    time_step : float, Δt [s]
+    """
+    nu = float(np.max(grid.interior(viscosity) / grid.interior(density)))
+    ix, iy = 1.0 / grid.dx**2, 1.0 / grid.dy**2
+    return nu * time_step * max(4.0 * ix + 2.0 * iy, 2.0 * ix + 4.0 * iy)
+
+
 def max_divergence(face_velocity: np.ndarray, grid: Grid) -> float:
     """max |D_ij| of the face velocities [1/s] (SPEC §4.2 divergence)."""
     fx, fy = face_velocity[0], face_velocity[1]

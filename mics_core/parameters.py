@@ -99,6 +99,13 @@ class SolverSettings:
         Δt [s].
     courant_limit : float
         Largest allowed max|u|Δt/Δx (QSI stability, SPEC §3); exceeding it stops the run.
+    viscous_limit : float
+        Largest allowed stability number Λ of the explicit viscous term
+        (:func:`mics_core.diagnostics_fluid.viscous_number`; Λ = 6 ν Δt/Δx² on a square grid), checked
+        before the first step. The default 1 is the exact bound without advection, so the guard rejects
+        only set-ups that cannot be stable: with advection the predictor's von Neumann bound is lower
+        (Λ ≤ 0.85 / 0.74 / 0.62 / 0.50 / 0.26 at local Courant numbers 0.2 / 0.3 / 0.4 / 0.5 / 0.7 along one
+        axis), which the per-step Courant and finite-value guards then have to catch.
     pressure : PressureSettings
     face_interpolation : FaceInterpolation
     gravity_placement : GravityPlacement
@@ -106,6 +113,7 @@ class SolverSettings:
 
     time_step: float
     courant_limit: float = 1.0
+    viscous_limit: float = 1.0
     pressure: PressureSettings = field(default_factory=PressureSettings)
     face_interpolation: FaceInterpolation = FaceInterpolation.LINEAR
     gravity_placement: GravityPlacement = GravityPlacement.PARTICLE_EQUATION

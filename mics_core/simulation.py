@@ -7,6 +7,8 @@ physics: how many steps, when to stop, what to record (observers), and the guard
 * Courant number of u^{n+1} above ``SolverSettings.courant_limit``  → :class:`CourantLimitExceeded`
 * a non-finite velocity or pressure                                 → :class:`NonFiniteState`
 * a C-HSMAC projection that did not reach D₀                         → :class:`PressureNotConverged`
+* before the first step, a viscous number above ``SolverSettings.viscous_limit`` → :class:`ViscousLimitExceeded`
+  (:func:`check_initial`, also used by the coupled run loops)
 
 all subclasses of :class:`SimulationDiverged` (a ``RuntimeError``), raised by :func:`check_step`
 (reusable by other run loops, e.g. the coupled particle runs). The state is left as the failing step
@@ -22,7 +24,7 @@ from __future__ import annotations
 from typing import Callable, Iterable
 
 from .boundary import BoundaryConditions
-from .diagnostics_fluid import courant_and_finite
+from .diagnostics_fluid import courant_and_finite, viscous_number
 from .grid import Grid
 from .parameters import FluidProperties, SolverSettings
 from .state import FlowState
@@ -42,6 +44,10 @@ class SimulationDiverged(RuntimeError):
 
 class CourantLimitExceeded(SimulationDiverged):
     """max |u_a| Δt/Δx_a exceeded the limit."""
+
+
+class ViscousLimitExceeded(SimulationDiverged):
+    """The viscous stability number (:func:`mics_core.diagnostics_fluid.viscous_number`) exceeded the limit."""
 
 
 class NonFiniteState(SimulationDiverged):
@@ -77,6 +83,26 @@ def check_step(report: StepReport, settings: SolverSettings, context: str = "") 
             f"{settings.courant_limit:.4g} (Δt = {settings.time_step:.4g} s)", report)
 
 
+def check_initial(state: FlowState, grid: Grid, settings: SolverSettings, context: str = "") -> None:
+    """Guards on a state before its first step: finite values, the Courant and the viscous limit.
+
+    Raises the matching :class:`SimulationDiverged` subclass (with ``report=None``).
+    """
+    dt = settings.time_step
+    cmax, finite = courant_and_finite(state.velocity, state.pressure, grid, dt)
+    where = f"{context + ': ' if context else ''}initial state (step {state.step}, t = {state.time:.6g} s)"
+    if not finite:
+        raise NonFiniteState(f"{where}: non-finite velocity or pressure")
+    if cmax > settings.courant_limit:
+        raise CourantLimitExceeded(
+            f"{where}: Courant number {cmax:.4g} exceeds the limit {settings.courant_limit:.4g} (Δt = {dt:.4g} s)")
+    kappa = viscous_number(state.viscosity, state.density, grid, dt)
+    if kappa > settings.viscous_limit:
+        raise ViscousLimitExceeded(
+            f"{where}: viscous stability number max(μ/ρ) Δt max(4/Δx² + 2/Δy², 2/Δx² + 4/Δy²) = {kappa:.4g} exceeds the limit "
+            f"{settings.viscous_limit:.4g} (Δt = {dt:.4g} s): the explicit viscous term is unstable; reduce Δt")
+
+
 class Simulation:
     """A fluid-only simulation: state, boundaries and settings, stepped by :meth:`run`.
 
@@ -105,14 +131,7 @@ class Simulation:
         self._check_initial()
 
     def _check_initial(self) -> None:
-        cmax, finite = courant_and_finite(self.state.velocity, self.state.pressure, self.grid, self.settings.time_step)
-        where = f"initial state (step {self.state.step}, t = {self.state.time:.6g} s)"
-        if not finite:
-            raise NonFiniteState(f"{where}: non-finite velocity or pressure")
-        if cmax > self.settings.courant_limit:
-            raise CourantLimitExceeded(
-                f"{where}: Courant number {cmax:.4g} exceeds the limit {self.settings.courant_limit:.4g} "
-                f"(Δt = {self.settings.time_step:.4g} s)")
+        check_initial(self.state, self.grid, self.settings)
 
     def add_observer(self, observer: Observer) -> None:
         """Append an observer."""

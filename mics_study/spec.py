@@ -45,7 +45,7 @@ Fixed cylinder (U = Re ν/d, Δx = d/N; see :mod:`mics_core.cases.fixed_cylinder
   predictor adds the advection and viscous increments, so the limits interact; the module measured
   blow-ups at κ = 0.2 even at Re = 1–5). With ``time_step: null``, ``viscous_number`` ≤ 0.1 too.
   A warning when the local Courant number beside the cylinder, ≈ 1.5 U Δt/Δx, exceeds 0.45 (there
-  the stable κ falls to 0.125 at c = 0.5 and 0.06 at c = 0.7).
+  the von Neumann bound on κ falls to 0.083 at c = 0.5 and 0.043 at c = 0.7).
 * **Averaging window** ≤ duration (both in convective times d/U).
 * Warnings: σ/ρ_f > 10 (the eq. 15 force on a held cylinder depends on it, docs/validation.md §4);
   ``divergence_tolerance`` set while a ``pressure`` section replaces it; more than 100 000 steps.
@@ -386,7 +386,7 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
             warnings.append(Problem("time_step", (
                 f"Δt = {_g(dt)} s gives a local Courant number ≈ {PEAK_SPEED_FACTOR:g} U Δt/Δx = {_g(PEAK_SPEED_FACTOR * courant)} beside the cylinder, "
                 f"above {LOCAL_COURANT_LIMIT:g}: there the combined advection–viscous stability limit is tighter than κ = {VISCOUS_NUMBER_LIMIT:g} "
-                f"(measured κ_max 0.125 at c = 0.5, 0.06 at c = 0.7; mics_core.cases.fixed_cylinder)")))
+                f"(von Neumann κ_max 0.083 at c = 0.5, 0.043 at c = 0.7; mics_core.cases.fixed_cylinder)")))
         if viscous > VISCOUS_NUMBER_LIMIT:
             errors.append(Problem("time_step", (
                 f"Δt = {_g(dt)} s is too long for the viscous term: with ν = {_g(nu)} m²/s and Δx = {_g(spacing)} m the viscous number "
@@ -396,13 +396,13 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
         if case.viscous_number > VISCOUS_NUMBER_LIMIT:
             errors.append(Problem("viscous_number", (
                 f"κ = {_g(case.viscous_number)} exceeds {VISCOUS_NUMBER_LIMIT:g}: the predictor adds the advection and viscous increments, "
-                f"so the viscous limit ν Δt/Δx² ≤ κ is tighter than the pure-diffusion ¼; κ = 0.2 blew up within 30 steps even at Re = 1–5 "
+                f"so the viscous limit ν Δt/Δx² ≤ κ is tighter than the 1/6 of the full-stress viscous term alone; κ = 0.2 blew up within 30 steps even at Re = 1–5 "
                 f"(mics_core.cases.fixed_cylinder)")))
         if PEAK_SPEED_FACTOR * case.courant_number > LOCAL_COURANT_LIMIT:
             warnings.append(Problem("courant_number", (
                 f"C = {_g(case.courant_number)} gives a local Courant number ≈ {_g(PEAK_SPEED_FACTOR * case.courant_number)} beside the cylinder "
                 f"(peak speed ≈ {PEAK_SPEED_FACTOR:g} U), above {LOCAL_COURANT_LIMIT:g}: the combined stability limit then needs κ below "
-                f"{VISCOUS_NUMBER_LIMIT:g} (measured κ_max 0.125 at c = 0.5, 0.06 at c = 0.7); C = 0.4 with κ = 0.2 blew up within 10 steps")))
+                f"{VISCOUS_NUMBER_LIMIT:g} (von Neumann κ_max 0.083 at c = 0.5, 0.043 at c = 0.7); C = 0.4 with κ = 0.2 blew up within 10 steps")))
     if case.density_ratio > 10.0:
         warnings.append(Problem("density_ratio", (
             f"σ/ρ_f = {_g(case.density_ratio)}: the eq. (15) force on a held cylinder depends on the density assigned to it "

@@ -5,6 +5,8 @@ velocity (channels, cavity), free-slip (channel lid), inlet and outflow (inlet c
 Printed numbers (run with ``-s``) are the measured errors quoted in docs/api_fluid.md.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -12,11 +14,11 @@ from mics_core.boundary import BoundaryConditions, InletProfile, Side
 from mics_core.cases.cavity import cavity
 from mics_core.cases.channel import inlet_channel, periodic_channel, poiseuille_startup
 from mics_core.cases.taylor_green import taylor_green
-from mics_core.diagnostics_fluid import error_norms, max_divergence
+from mics_core.diagnostics_fluid import error_norms, max_divergence, viscous_number
 from mics_core.grid import Grid
 from mics_core.parameters import FluidProperties, GravityPlacement, PressureSettings, SolverSettings
 from mics_core.simulation import (CourantLimitExceeded, NonFiniteState, PressureNotConverged, Simulation,
-                                  SimulationDiverged)
+                                  SimulationDiverged, ViscousLimitExceeded)
 from mics_core.state import FlowState
 
 
@@ -179,6 +181,31 @@ def test_inlet_outflow_channel_reaches_poiseuille(profile):
           f" flux spread {np.ptp(flux) / flux.mean():.1e}")
     assert err < 5e-3
     assert np.ptp(flux) < 1e-6 * flux.mean()
+
+
+@pytest.mark.parametrize("stability_number, stable", [(0.99, True), (1.035, False)])
+def test_viscous_stability_number_is_the_real_bound(stability_number, stable):
+    """Λ = 6 ν Δt/Δx² (full stress form, diagnostics_fluid.viscous_number) is the exact bound of the explicit
+    viscous term without advection: with the guard switched off, Taylor–Green at Courant 0.003 stays on the
+    exact solution at Λ = 0.99 and blows up at Λ = 1.035 (measured: step 630). The default guard rejects
+    the second before step 1."""
+    h2 = (2 * np.pi / 16) ** 2
+    nu = stability_number * h2 / 6.0
+    case = taylor_green(16, velocity=1e-3, kinematic_viscosity=nu, time_step=1.0)
+    assert viscous_number(case.state.viscosity, case.state.density, case.grid, 1.0) == pytest.approx(stability_number)
+    unguarded = SolverSettings(time_step=1.0, pressure=case.settings.pressure, viscous_limit=math.inf)
+    sim = Simulation(case.grid, case.boundaries, case.state, case.fluid, unguarded)
+    if stable:
+        sim.run(steps=1500)
+        error = np.abs(case.grid.interior(case.state.velocity) - case.exact(case.state.time)[0]).max()
+        assert error < 1e-6 * 1e-3
+    else:
+        with pytest.raises(SimulationDiverged):
+            sim.run(steps=1500)
+        fresh = taylor_green(16, velocity=1e-3, kinematic_viscosity=nu, time_step=1.0)
+        with pytest.raises(ViscousLimitExceeded, match=r"initial state .*viscous stability number .* = 1.035 exceeds the limit 1 "):
+            Simulation(fresh.grid, fresh.boundaries, fresh.state, fresh.fluid,
+                       SolverSettings(time_step=1.0, pressure=fresh.settings.pressure))
 
 
 def test_guards_stop_the_run_with_clear_errors():

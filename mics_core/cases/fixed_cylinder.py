@@ -26,17 +26,19 @@ Set-up [choices]
       triggers vortex shedding in unsteady runs without waiting for round-off to break the symmetry.
     * Time step Δt = min(C Δx / U, κ Δx² / ν) — the Courant limit of the QSI advection and the explicit
       viscous limit of the Euler predictor. **The two limits interact**: the predictor is additive,
-      u* = uⁿ + Δt (A + V), so its von Neumann amplification is G = G_QSI,x G_QSI,y − 4κ (sin²(θ_x/2) +
-      sin²(θ_y/2)), not a product. Measured numerically (θ scanned, 2D), the largest stable κ is
-      0.25 / 0.21 / 0.155 / 0.125 / 0.06 at local Courant numbers c_x = 0 / 0.2 / 0.4 / 0.5 / 0.7 (c_y = 0),
-      and 0.12 at c_x = 0.5, c_y = 0.2; a pure-diffusion κ = ¼ is stable only at c = 0. With κ = 0.2 and
-      C = 0.4 the run indeed blows up within 10 steps (Re = 20, 10 cells per d). Defaults C = 0.3
-      (local c ≲ 0.45 with the ≈ 1.5 U peak speed beside the cylinder) and κ = 0.1 sit inside the stable
-      region. (κ = 0.2 at Re = 1–5, local c ≲ 0.15, still blew up within 30 steps with the cylinder in
-      place, although the linear analysis of the pure fluid allows it: the rigid imposition and the
-      variable-density viscous term tighten the limit; keep κ ≤ 0.1.)
-      At Re ≲ 60 with 20 cells per diameter the viscous limit is the smaller one. An explicit
-      ``time_step`` overrides both (the Courant guard still runs every step).
+      u* = uⁿ + Δt (A + V), so its von Neumann amplification is the 2 × 2 matrix G_QSI,x G_QSI,y I + κ Ŝ(θ),
+      Ŝ the symbol of the full-stress viscous operator (:func:`mics_core.diagnostics_fluid.viscous_number`;
+      its largest eigenvalue is −12 at θ = (π, π), against −8 for the 5-point Laplacian). Scanning θ
+      numerically, the largest stable κ is 1/6 / 0.141 / 0.123 / 0.104 / 0.094 / 0.083 / 0.043 at local
+      Courant numbers c_x = 0 / 0.2 / 0.3 / 0.4 / 0.45 / 0.5 / 0.7 (c_y = 0), 0.081 at (0.5, 0.2). Without
+      advection κ ≤ 1/6 is exact (measured on Taylor–Green: 0.165 stable, 0.1725 blows up), which is why
+      κ = 0.2 blew up within 30 steps at Re = 1–5 and κ = 0.2, C = 0.4 within 10 steps at Re = 20 (an
+      earlier analysis with the Laplacian's symbol had allowed ¼). Defaults C = 0.3 and κ = 0.1: beside
+      the cylinder the local speed reaches ≈ 1.2–1.5 U (c ≈ 0.36–0.45), where the frozen-coefficient bound
+      is 0.094–0.11, and the runs are stable (measured from Re = 1 to 200); a smaller κ costs steps
+      directly at Re ≲ 60, where the viscous limit is the binding one at 20 cells per d. An explicit
+      ``time_step`` overrides both (the Courant guard still runs every step, and the run refuses to
+      start above the viscous bound without advection, ``SolverSettings.viscous_limit``).
     * Force variants (SPEC §8a), computed every step side by side:
         - ``drag`` / ``lift`` — the coupled step's fluid force: eq. (15), f = Σ_c α_c σ ΔV a_c, with the
           paper's order (with ``CouplingScheme.RIGID_PREDICTOR`` it is that scheme's momentum exchange);
@@ -73,7 +75,7 @@ from ..coupling import CouplingScheme, CoupledWorkspace, coupled_step, place_par
 from ..grid import GHOST, Grid
 from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
 from ..particles import rigid_momentum_exchange
-from ..simulation import CourantLimitExceeded, NonFiniteState, PressureNotConverged
+from ..simulation import CourantLimitExceeded, NonFiniteState, PressureNotConverged, check_initial
 from ..state import FlowState, ParticleSet
 
 
@@ -410,6 +412,7 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
     settings, fluid = setup.settings, setup.fluid
     ws = CoupledWorkspace(grid, bcs, particles)
     place_particles(state, particles, fluid, ws)
+    check_initial(state, grid, settings, f"fixed cylinder Re = {case.reynolds:g}")
     contacts = ContactState.empty()
     contact_parameters = ContactParameters()
     dt = settings.time_step

@@ -28,7 +28,7 @@ from ..contacts import ContactState
 from ..coupling import CoupledStepReport, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
 from ..grid import Grid
 from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
-from ..simulation import SimulationDiverged, check_step
+from ..simulation import SimulationDiverged, check_initial, check_step
 from ..state import FlowState, ParticleSet
 
 
@@ -384,6 +384,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     particles = setup.particles.copy()
     workspace = CoupledWorkspace(grid, setup.settling_boundaries, particles)
     place_particles(state, particles, fluid, workspace)
+    check_initial(state, grid, settings, "settling")
     contact_state = ContactState.empty()
 
     def advance(boundaries, phase: str) -> CoupledStepReport:
