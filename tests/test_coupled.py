@@ -123,15 +123,32 @@ def test_fixed_cylinder_force_variants_are_reported_and_close_at_neutral_density
     assert r.mean_drag > 0 and r.mean_drag_momentum_exchange > r.mean_drag
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured (Re = 40, 20 cells/d, t = 10 d/U): C_d = 1.520 / 1.606 / 1.996 for "
-                   "σ/ρ_f = 2.5 / 10 / 1000 (+5.6 %, +31 %); cause: partially covered cells (docs/validation.md §4)")
-def test_fixed_cylinder_drag_does_not_depend_on_its_density():
-    """A fixed cylinder's drag must not depend on the density assigned to it (within 1 %). It does, with
-    the paper's coupling: see the xfail reason and docs/validation.md §4."""
-    drags = []
+@pytest.fixture(scope="module")
+def cylinder_density_runs():
+    """Re = 40, 20 cells per d, t = 10 d/U, σ/ρ_f = 2.5, 10, 1000 (validation/drag_curve.py --group density)."""
+    runs = {}
     for sigma in (2.5, 10.0, 1000.0):
         case = FixedCylinderCase(reynolds=40, cells_per_diameter=20, upstream=8, downstream=16, height=16,
                                  density_ratio=sigma, duration=10.0, averaging_window=1.0)
-        drags.append(run(case).drag_coefficient[-1])
-    assert max(drags) / min(drags) - 1 < 0.01
+        runs[sigma] = run(case)
+    return runs
+
+
+@pytest.mark.slow
+def test_fixed_cylinder_momentum_exchange_drag_does_not_depend_on_a_grain_like_density(cylinder_density_runs):
+    """Over the range of natural grains and beyond (σ/ρ_f = 2.5 to 10) the validated drag of a held body, the
+    momentum exchange, does not depend on the density assigned to it: measured 1.702 and 1.702."""
+    mx = [cylinder_density_runs[s].drag_coefficient_momentum_exchange[-1] for s in (2.5, 10.0)]
+    assert max(mx) / min(mx) - 1 < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="measured (Re = 40, 20 cells/d, t = 10 d/U): eq. (15) C_d = 1.517 / 1.603 / 1.987 "
+                   "and momentum exchange 1.702 / 1.702 / 2.001 for σ/ρ_f = 2.5 / 10 / 1000; causes in docs/validation.md §4")
+def test_fixed_cylinder_drag_does_not_depend_on_its_density(cylinder_density_runs):
+    """The issue's goal: neither estimator may depend on the density (within 1 %), up to σ/ρ_f = 1000. Eq. (15)
+    does (it omits the fluid part of the partially covered cells, a share that falls as σ grows), and at
+    σ/ρ_f = 1000 the flow itself changes (the momentum exchange too): see the xfail reason."""
+    for series in ("drag_coefficient", "drag_coefficient_momentum_exchange"):
+        drags = [getattr(r, series)[-1] for r in cylinder_density_runs.values()]
+        assert max(drags) / min(drags) - 1 < 0.01, series
