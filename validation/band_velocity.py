@@ -1,6 +1,6 @@
 """Why a held cylinder's drag depends on its density at σ ≫ ρ_f: the speed of its partially covered cells.
 
-    python validation/band_velocity.py          # ≈ 1 min; prints the table quoted in docs/validation.md §4
+    python validation/band_velocity.py > docs/validation/band_velocity.md    # ≈ 1 min; the table of §4
 
 Re = 40, 10 cells per d, the 8+16 × 16 d box, t = 10 d/U, σ/ρ_f = 2.5 and 1000. For the cells the disc covers
 partly, binned by α, the table gives the mean speed |u|/U and its ratio to the fastest uncovered 4-neighbour.
@@ -59,6 +59,9 @@ def band_speeds(density_ratio: float) -> tuple[float, list[tuple[int, float, flo
 
 def main() -> None:
     results = {s: band_speeds(s) for s in (2.5, 1000.0)}
+    print("# Partially covered cells of a held cylinder: speed against α (`python validation/band_velocity.py`)\n")
+    print("Re = 40, 10 cells per d, 8+16 × 16 d box, t = 10 d/U. Ratio = mean of |u| over the fastest uncovered "
+          "4-neighbour.\n")
     print("| α of the cell | cells | σ/ρ_f = 2.5: \\|u\\|/U | ratio to neighbour | σ/ρ_f = 1000: \\|u\\|/U | ratio to neighbour |")
     print("|---|---|---|---|---|---|")
     for k, (low, high) in enumerate(BINS):
