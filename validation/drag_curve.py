@@ -96,6 +96,16 @@ def groups() -> dict[str, dict[str, FixedCylinderCase]]:
     # suffices: the 20 cells/d run's C_d is at its
     # final value (1.4466) from 20 d/U on (1.4466 at 20, 25, 30, 35 and 40 d/U)
     g["grid40"] = {"grid_re40_c40_h24": _case(40, 40, 8, 16, 24, duration=20.0)}
+    # Re 20 and 40 at 20 cells per d in the domain the 10-cell domain study calls for (docs/validation.md §4)
+    g["final"] = {f"final_re{re}_c20_up24_dn16_h48": _case(re, 20, 24, 16, 48, duration=dur)
+                  for re, dur in ((40, 40.0), (20, 30.0))}
+    # the remaining domain effects at 10 cells per d, beyond the 24+16 × 32 d box (inlet_re40_c10_up24_h32):
+    # inlet distance 32 d, outflow distance 32 d, height 48 d — one at a time
+    for re, dur in ((40, 40.0), (20, 30.0)):  # 30 d/U at Re 20: same 1500 steps as 20 d/U at Re 40
+        g[f"domain{re}"] = {f"domain_re{re}_c10_up{up}_dn{dn}_h{h}": _case(re, 10, up, dn, h, duration=dur)
+                            for up, dn, h in ((24, 16, 32), (32, 16, 32), (24, 32, 32), (24, 16, 48),
+                                              (24, 16, 64), (24, 16, 96), (48, 16, 96))
+                            if not (re == 40 and (up, dn, h) == (24, 16, 32))}
     return g
 
 
@@ -115,10 +125,13 @@ def load() -> dict[str, dict]:
     return {p.stem: json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))}
 
 
-def run_groups(names: list[str]) -> None:
+def run_groups(names: list[str], only: list[str] | None = None) -> None:
+    """Run every case of the named groups that has no result yet (``only``: just these run names)."""
     all_groups = groups()
     for gname in names:
         for name, case in all_groups[gname].items():
+            if only and name not in only:
+                continue
             if (RESULTS / f"{name}.json").exists():
                 print(f"[skip] {name}", flush=True)
                 continue
@@ -162,7 +175,8 @@ def report(out: Path) -> str:
         return DENNIS_CHANG.get(re), FORNBERG.get(re)
 
     # main curve
-    curve = sorted((v for k, v in res.items() if k.startswith(("curve_", "inlet_re40_c20", "inlet_re20_c20", "lowre_"))),
+    curve = sorted((v for k, v in res.items()
+                    if k.startswith(("curve_", "inlet_re40_c20", "inlet_re20_c20", "lowre_", "final_"))),
                    key=lambda v: (v["summary"]["reynolds"], v["summary"]["upstream"]))
     rows = []
     for v in curve:
@@ -200,22 +214,48 @@ def report(out: Path) -> str:
     # blockage
     rows = []
     for k, v in sorted(res.items()):
-        if k.startswith(("blockage_", "lowre_", "curve_", "inlet_", "grid_")):
+        if k.startswith(("blockage_", "lowre_", "curve_", "inlet_", "grid_", "domain_", "final_")):
             s = v["summary"]
-            rows.append([k, int(s["reynolds"]), s["cells_per_diameter"], s["upstream"], s["height"],
+            rows.append([k, int(s["reynolds"]), s["cells_per_diameter"], s["upstream"], s["downstream"], s["height"],
                          _fmt(s["blockage"], 3), _fmt(s["drag"]), _fmt(s["drag_momentum_exchange"]),
                          _fmt(s.get("drag_control_volume_2d")), _fmt(s["drag_drift"], 2)])
-    table("Domain-size (blockage) study", ["run", "Re", "cells/d", "upstream [d]", "H [d]", "d/H", "C_d", "C_d (mx)",
-                                           "C_d (cv)", "drift"], rows)
+    table("Domain-size (blockage) study", ["run", "Re", "cells/d", "upstream [d]", "downstream [d]", "H [d]", "d/H",
+                                           "C_d", "C_d (mx)", "C_d (cv)", "drift"], rows)
 
-    # grid
-    names = ("blockage_re40_c10_h24", "grid_re40_c15_h24", "curve_re40_c20_h24", "grid_re40_c40_h24")
-    rows = [[res[k]["summary"]["cells_per_diameter"], _fmt(res[k]["summary"]["drag"]),
-             _fmt(res[k]["summary"]["drag_momentum_exchange"]), _fmt(res[k]["summary"].get("drag_control_volume_2d")),
-             _fmt(res[k]["summary"]["drag_drift"], 2), f"{res[k]['summary']['wall_time']:.0f}"] for k in names if k in res]
+    # the remaining domain effects at 10 cells per d, one distance at a time, against the 24+16 × 32 d box
+    rows = []
+    for re in (20, 40):
+        base_name = "domain_re20_c10_up24_dn16_h32" if re == 20 else "inlet_re40_c10_up24_h32"
+        if base_name not in res:
+            continue
+        base = res[base_name]["summary"]["drag_momentum_exchange"]
+        for k, v in sorted(res.items(), key=lambda kv: (kv[1]["summary"]["upstream"], kv[1]["summary"]["downstream"],
+                                                        kv[1]["summary"]["height"])):
+            s = v["summary"]
+            if (k.startswith("domain_") or k == base_name) and int(s["reynolds"]) == re and s["cells_per_diameter"] == 10:
+                rows.append([re, f"{s['upstream']:g}+{s['downstream']:g} × {s['height']:g}", _fmt(s["drag"]),
+                             _fmt(s["drag_momentum_exchange"]), _fmt(100 * (s["drag_momentum_exchange"] / base - 1), 3),
+                             _fmt(s["drag_drift"], 2)])
     if rows:
-        table("Grid convergence at Re = 40 (upstream 8 d + downstream 16 d, H = 24 d)",
-              ["cells/d", "C_d", "C_d (mx)", "C_d (cv, 2 d box)", "drift", "wall [s]"], rows)
+        table("Domain effects at 10 cells per d (inlet, outflow and wall distances, one at a time)",
+              ["Re", "domain (up+down × H) [d]", "C_d", "C_d (mx)", "mx vs 24+16 × 32 [%]", "drift"], rows)
+
+    # grid: compared at one time, t = 20 d/U (the 40-cell run's length), because the approach to the steady
+    # state is slow (C_d(mx) still falls by ≈ 0.1 % per 4 d/U at 36 d/U); the longer runs' final values alongside
+    names = ("blockage_re40_c10_h24", "grid_re40_c15_h24", "curve_re40_c20_h24", "grid_re40_c40_h24")
+    rows = []
+    for k in (k for k in names if k in res):
+        v, s = res[k], res[k]["summary"]
+        t = np.asarray(v["time"])
+        at20 = [float(np.interp(20.0, t, np.asarray(v[key]))) for key in ("drag", "drag_momentum_exchange")]
+        rows.append([s["cells_per_diameter"], _fmt(at20[0]), _fmt(at20[1]), f"{t[-1]:.0f}", _fmt(s["drag"]),
+                     _fmt(s["drag_momentum_exchange"]), _fmt(s.get("drag_control_volume_2d")),
+                     _fmt(s["drag_drift"], 2), f"{s['wall_time']:.0f}"])
+    if rows:
+        table("Grid convergence at Re = 40 (upstream 8 d + downstream 16 d, H = 24 d): C_d at t = 20 d/U, and the "
+              "window mean at the end of each run",
+              ["cells/d", "C_d at 20 d/U", "C_d (mx) at 20 d/U", "run length [d/U]", "C_d (end)", "C_d (mx, end)",
+               "C_d (cv, 2 d box, end)", "drift", "wall [s]"], rows)
 
     # density
     rows = []
@@ -262,8 +302,8 @@ def _figure(curve, path: Path) -> None:
         pts = sorted((re, v["summary"]["drag"], v["summary"]["drag_momentum_exchange"]) for re, v in chosen.items())
         if pts:
             x, y, ymx = zip(*pts)
-            ax.plot(x, y, marker, color=color, label=f"mics, eq. (15), {cells} cells/d")
-            ax.plot(x, ymx, marker, mfc="none", mec=color, label=f"mics, momentum exchange, {cells} cells/d")
+            ax.plot(x, ymx, marker, color=color, label=f"mics, momentum exchange, {cells} cells/d")
+            ax.plot(x, y, marker, mfc="none", mec=color, label=f"mics, paper's eq. (15), {cells} cells/d")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("Re = U d / ν")
@@ -280,10 +320,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the tables and figures/")
     parser.add_argument("--group", action="append", choices=list(groups()), help="run only these groups (repeatable)")
+    parser.add_argument("--only", action="append", metavar="RUN",
+                        help="run only these runs of the chosen groups (repeatable; e.g. to spread a group over cores)")
     parser.add_argument("--report-only", action="store_true", help="skip the runs, write the report")
     args = parser.parse_args(argv)
     if not args.report_only:
-        run_groups(args.group or list(groups()))
+        run_groups(args.group or list(groups()), args.only)
     print(report(args.out))
     return 0
 
