@@ -863,8 +863,9 @@ def study_problems(study: StudySpec) -> tuple[list[Problem], list[Problem]]:
         errors.append(Problem("search", "a 'search' section only applies to study_type: threshold_search"))
     if errors or not axes_ok:
         return errors, warnings
-    # Combinations: each generated case is checked as a whole (cross-field checks across axes).
-    seen_messages: set[str] = set()
+    # Combinations: each generated case is checked as a whole (cross-field checks across axes). A warning
+    # the base case already gave is not repeated per combination (nor, with no axes, for the one case).
+    seen_messages: set[str] = {problem.message for problem in base_warnings}
     for assignment in combine_axes(study.sweep):
         values = base_values
         for path, value in assignment.items():

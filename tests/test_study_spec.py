@@ -104,7 +104,7 @@ def test_contact_substeps_rule_and_resolution_limits(tmp_path):
     # 6 cells per diameter is allowed with a warning.
     code, lines = validate(write(tmp_path, GOOD.replace("forcing_steps: 100", "cells_per_diameter: 6")))
     assert code == 0
-    assert any(line.startswith("warning:") and "below the paper's 8" in line for line in lines)
+    assert sum(line.startswith("warning:") and "below the paper's 8" in line for line in lines) == 1  # once, not per case
 
 
 def test_yaml_is_loaded_safely_and_duplicates_are_errors(tmp_path):
