@@ -228,6 +228,14 @@ class ContactList:
         rows = self._rows(i, j)
         return float(self.normal_force[rows[0]]) if rows.size else 0.0
 
+    def normal_force_with(self, i: int, others) -> float:
+        """Σ f_n [N/m] over the active contacts of particle i with any of ``others`` (ids as in
+        :meth:`partners`); 0 if there is none."""
+        others = np.atleast_1d(np.asarray(others, dtype=np.int64))
+        act = self.active
+        rows = act & (((self.first == i) & np.isin(self.second, others)) | ((self.second == i) & np.isin(self.first, others)))
+        return float(self.normal_force[rows].sum())
+
     def tangential_force_between(self, i: int, j: int) -> float:
         """Tangential force [N/m] on i along ẑ × n(i → j) (the same number seen from either side);
         0 if not in active contact."""

@@ -563,24 +563,29 @@ def release(
     rotation_threshold=1.0,
     contact_tolerance=0.0,
     hold_steps=1,
+    support_force_bed=None,
 ):
-    """t_C2 [s], release (SPEC §8): no contact with either pocket disc at or after C1.
+    """t_C2 [s], release (SPEC §8): no contact with any bed particle at or after C1.
 
     Rule (documented choice): the first sample k ≥ k₁ (the C1 sample of :func:`rolling_onset`) at
-    which both support forces are ≤ ``contact_tolerance`` and stay so for ``hold_steps`` consecutive
+    which the support force is ≤ ``contact_tolerance`` and stays so for ``hold_steps`` consecutive
     samples (default 1: the first such sample; the series end counts as holding). t_C2 = t_k (not
     interpolated: contact forces jump). NaN if there is no C1 or no release.
 
-    The time series carries the normal forces from the two pocket discs only, so "no contact with any
-    bed particle" is detected as "no contact with either pocket disc".
+    ``support_force_bed`` is the normal force summed over every bed disc; when it is given it decides
+    (a disc that rolls out of its pocket straight onto the next bed disc is not released). Without it
+    (older series) "no contact with any bed particle" falls back to "no contact with either pocket disc".
     """
     k1 = _onset_index(rotation_about_pivot, support_force_upstream, rotation_threshold, contact_tolerance)
     if k1 is None:
         return float("nan")
     t = np.asarray(time, dtype=float)
-    free = (np.asarray(support_force_upstream) <= contact_tolerance) & (
-        np.asarray(support_force_downstream) <= contact_tolerance
-    )
+    if support_force_bed is not None:
+        free = np.asarray(support_force_bed) <= contact_tolerance
+    else:
+        free = (np.asarray(support_force_upstream) <= contact_tolerance) & (
+            np.asarray(support_force_downstream) <= contact_tolerance
+        )
     n = free.size
     hold = max(int(hold_steps), 1)
     for k in np.flatnonzero(free[k1:]) + k1:
@@ -596,7 +601,8 @@ def detect_events(series: Mapping[str, np.ndarray], rule=None, *, hysteresis=0.0
     ----------
     series : mapping
         Needs ``time``, ``rolling_criterion``, ``rolling_criterion_equilibrium``,
-        ``rotation_about_pivot``, ``support_force_upstream``, ``support_force_downstream``.
+        ``rotation_about_pivot``, ``support_force_upstream``, ``support_force_downstream``; ``support_force_bed``
+        (every bed disc) is used for the release when present.
     rule : OnsetRule, optional
         Supplies ``rotation_threshold`` [deg] (default 1°); read by attribute, so any object with it.
     hysteresis, min_duration : float
@@ -624,7 +630,8 @@ def detect_events(series: Mapping[str, np.ndarray], rule=None, *, hysteresis=0.0
         "t_D_torque": (upward_zero_crossing(t, series["rolling_criterion_with_torque"], hysteresis, min_duration)
                        if "rolling_criterion_with_torque" in series else float("nan")),
         "t_C1": rolling_onset(t, rot, up, threshold, contact_tolerance),
-        "t_C2": release(t, rot, up, down, threshold, contact_tolerance, release_hold_steps),
+        "t_C2": release(t, rot, up, down, threshold, contact_tolerance, release_hold_steps,
+                        series.get("support_force_bed")),
     }
 
 

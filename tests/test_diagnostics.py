@@ -274,6 +274,20 @@ def test_release_after_onset_and_bounce_rule():
     assert dg.release(t, rot, up, down, hold_steps=3) == pytest.approx(0.61, abs=1e-12)
 
 
+def test_release_needs_no_contact_with_any_bed_disc():
+    """A disc that leaves both pocket discs at 0.61 s but touches the next bed disc until 0.80 s is released
+    at 0.80 s; without the bed series the pocket discs decide (the fallback of older series)."""
+    t, rot, up, down = _rolling_series(t_open=0.1, t_release=0.605)
+    next_disc = np.where((t >= 0.55) & (t < 0.795), 0.3, 0.0)  # overlaps the pocket contact, then alone
+    bed = up + down + next_disc
+    assert dg.release(t, rot, up, down, support_force_bed=bed) == pytest.approx(0.80, abs=1e-12)
+    assert dg.release(t, rot, up, down) == pytest.approx(0.61, abs=1e-12)
+    series = {"time": t, "rolling_criterion": t - 0.18, "rolling_criterion_equilibrium": t - 0.8,
+              "rotation_about_pivot": rot, "support_force_upstream": up, "support_force_downstream": down,
+              "support_force_bed": bed}
+    assert dg.detect_events(series)["t_C2"] == pytest.approx(0.80, abs=1e-12)
+
+
 def test_detect_events_keys_and_values():
     t, rot, up, down = _rolling_series(t_open=0.1)
     series = {

@@ -39,6 +39,9 @@ def test_settled_disc_is_at_rest_and_carried_by_its_contacts(still_water):
     carried = (ts["support_force_upstream"] + ts["support_force_downstream"]) * math.cos(math.radians(30))
     # normal forces alone carry ≥ 90 % (friction carries the rest: the pocket is statically indeterminate)
     assert np.all(carried > 0.9 * fg)
+    # the disc touches no other bed disc: the bed total (release C2) is the two pocket contacts
+    np.testing.assert_allclose(ts["support_force_bed"], ts["support_force_upstream"] + ts["support_force_downstream"],
+                               rtol=1e-12)
     assert all(math.isnan(still_water.events[name]) for name in ("t_D", "t_C1", "t_C2"))
 
 

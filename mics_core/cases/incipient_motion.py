@@ -141,6 +141,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "reynolds": "1",  # |U_ref| d/ν
     "support_force_upstream": "N/m",  # normal contact force from the upstream pocket disc
     "support_force_downstream": "N/m",  # from the downstream pocket disc
+    "support_force_bed": "N/m",  # summed over every bed disc (the pocket discs and the others): release C2
     "pivot_angle": "rad",  # angle from vertical of the line downstream contact → centre
     "rotation_about_pivot": "rad",  # rotation of that line since t = 0 (positive downstream)
     "position_x": "m",
@@ -379,6 +380,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     settings = solver_settings(case, setup)
     dt = settings.time_step
     m, up, down = setup.mobile_index, setup.upstream_index, setup.downstream_index
+    bed = np.flatnonzero(setup.particles.fixed)
     d = case.particle_diameter
     state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
     particles = setup.particles.copy()
@@ -439,6 +441,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
             "reference_velocity": u_ref,
             "support_force_upstream": contacts.normal_force_between(m, up),
             "support_force_downstream": contacts.normal_force_between(m, down),
+            "support_force_bed": contacts.normal_force_with(m, bed),
             "pivot_angle": alpha, "rotation_about_pivot": alpha0 - alpha,
             "position_x": centre[0], "position_y": centre[1],
             "velocity_x": particles.velocity[m, 0], "velocity_y": particles.velocity[m, 1],
@@ -475,7 +478,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
             # online stopping rule (the events themselves are detected afterwards from the series)
             if not onset_seen and rows["rotation_about_pivot"][-1] > threshold and rows["support_force_upstream"][-1] <= 0.0:
                 onset_seen = True
-            if onset_seen and stop_at is None and rows["support_force_upstream"][-1] <= 0.0 and rows["support_force_downstream"][-1] <= 0.0:
+            if onset_seen and stop_at is None and rows["support_force_bed"][-1] <= 0.0:
                 stop_at = n + case.onset.release_margin_steps
             if stop_at is not None and n >= stop_at:
                 break
