@@ -28,6 +28,10 @@ Groups (see docs/validation.md §4 for why these sizes):
 * ``grid``     — Re = 40 at 15 cells per d in the 8+16 × 24 d domain; with the 10 and 20 cells per d
   runs of the same domain this is the grid-convergence table.
 * ``grid40``   — the same at 40 cells per d (0.92 M cells, 20 d/U; 43 min on one core).
+* ``domain40``, ``domain20`` — at 10 cells per d, the inlet (24, 32, 48 d), outflow (16, 32 d) and wall (H = 32,
+  48, 64, 96 d) distances one at a time: what the final box leaves out.
+* ``final``    — Re = 40 and 20 at 20 cells per d in the 24+16 × 48 d box (0.77 M cells; 26 and 35 min on one
+  core): the runs compared with Dennis & Chang and Fornberg (``--only`` runs one of them, e.g. one per core).
 
 Time steps: Δt = min(C Δx/U, κ Δx²/ν), C = 0.3, κ = 0.1 (mics_core.cases.fixed_cylinder explains the
 combined stability limit; κ = 0.2 was tried for Re < 10 and blew up within 30 steps).
@@ -92,9 +96,8 @@ def groups() -> dict[str, dict[str, FixedCylinderCase]]:
                   "inlet_re40_c10_up24_h32": _case(40, 10, 24, 16, 32, duration=40.0)}
     # grid convergence on the 8+16 × 24 d domain: 10 and 20 cells/d are blockage_re40_c10_h24, curve_re40_c20_h24
     g["grid"] = {"grid_re40_c15_h24": _case(40, 15, 8, 16, 24, duration=40.0)}
-    # 40 cells/d: 0.92 M cells, 43 min on one core (measured). 20 d/U
-    # suffices: the 20 cells/d run's C_d is at its
-    # final value (1.4466) from 20 d/U on (1.4466 at 20, 25, 30, 35 and 40 d/U)
+    # 40 cells/d: 0.92 M cells, 43 min on one core (measured) for 20 d/U. Not steady by then (C_d(mx) still
+    # falls ≈ 0.1 % per 4 d/U at 36 d/U in the 20-cell run), so the grid table compares all at t = 20 d/U
     g["grid40"] = {"grid_re40_c40_h24": _case(40, 40, 8, 16, 24, duration=20.0)}
     # Re 20 and 40 at 20 cells per d in the domain the 10-cell domain study calls for (docs/validation.md §4)
     g["final"] = {f"final_re{re}_c20_up24_dn16_h48": _case(re, 20, 24, 16, 48, duration=dur)
