@@ -15,14 +15,19 @@
 # 33 at Re ≥ 30. Low-Re runs are therefore shorter in d/U (at Re 1 one d/U is also one viscous time
 # d²/ν, and the near field has settled after a few) and longer ones would cost proportionally more.
 #
-# What to expect at this resolution (docs/validation.md §4, same box unless noted): C_d within a few
-# per cent of Dennis & Chang / Fornberg at Re 20–40 (Re 40: 1.48 at 40 d/U against 1.522 / 1.498;
-# 10 → 15 → 20 cells per d moved it by < 1 % in a 24 d high box), ≈ −6 % at Re 5 (3.87 against 4.116).
-# At Re 1–2 there is no tabulated reference and the free-slip walls at ±8 d (d/H = 0.0625) confine the
-# slowly decaying low-Re disturbance: measured 11.9 at Re 1 and 7.0 at Re 2 (White: 11.0, 7.3). Shedding at
-# Re 100 and 200 is started by a one-off transverse kick; at 10 cells per d St is measured ≈ 4 % (Re 100)
-# and ≈ 12 % (Re 200) below Williamson's fit: Re 200 needs a finer grid (≥ 20 cells per d).
-# The momentum-exchange drag (SPEC §8a) is reported next to the eq. (15) drag; it ran 10–18 % higher.
+# What to expect in this small box (measured, docs/validation.md §4 and docs/validation_drag_tables.md):
+# it is sized for minutes, not for the published numbers. The inlet 8 d upstream and the free-slip walls
+# at ±8 d (d/H = 0.0625; wake blockage ≈ C_d d/(2H)) raise C_d by ≈ 10 % at Re 20–40: the
+# momentum-exchange drag (SPEC §8a; the validated drag of a held body) measured 1.686 at Re 40 (Dennis &
+# Chang 1.522, Fornberg 1.498). The paper's eq. (15) estimator reads 10–13 % low on a held body at any
+# resolution (it omits the fluid part of the partially covered cells), so in this box the two errors
+# almost cancel (1.48 at Re 40): do not read agreement into that. In a 24+16 × 48 d box at 20 cells
+# per d the momentum-exchange drag is 2.056 at Re 20 and 1.538 at Re 40, within 0.5–2.8 % of both
+# references (docs/validation.md §4).
+# At Re 1–2 there is no tabulated reference and the confinement is larger still (measured 14.1 / 8.28
+# momentum exchange, 11.9 / 7.0 eq. (15), against White 11.0 / 7.3). Shedding at Re 100 and 200 is
+# started by a one-off transverse kick; at 10 cells per d St is measured ≈ 4 % (Re 100) and ≈ 12 %
+# (Re 200) below Williamson's fit: Re 200 needs a finer grid (≥ 20 cells per d).
 name: drag
 description: Fixed-cylinder drag coefficient against Re (paper Fig. 1) at 10 cells per diameter.
 case_type: fixed_cylinder

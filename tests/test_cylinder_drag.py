@@ -83,36 +83,41 @@ def test_coarse_confined_cylinder_smoke():
 
 
 # -- published targets (slow; the same runs as validation/drag_curve.py) -------------------------------------
-@pytest.fixture(scope="module", params=[(20, 25.0), (40, 40.0)], ids=["re20", "re40"])
+@pytest.fixture(scope="module", params=[(20, 30.0), (40, 40.0)], ids=["re20", "re40"])
 def steady_run(request):
-    """≥ 20 cells per d in the largest domain we could afford: inlet 16 d upstream, outflow 16 d downstream,
-    H = 24 d (blockage 4.2 %; measured domain effects in docs/validation.md §4). Same runs as
-    ``validation/drag_curve.py --group inlet`` (inlet_re{20,40}_c20_up16_h24)."""
+    """20 cells per d, inlet 24 d upstream, outflow 16 d downstream, H = 48 d: the domain the 10-cell domain
+    study calls for (docs/validation.md §4: beyond it the inlet, outflow and wall distances move C_d by
+    < 0.2 %, < 0.1 % and ≈ 0.3–0.7 %). Same runs as ``validation/drag_curve.py --group final``
+    (final_re{20,40}_c20_up24_dn16_h48; ≈ 1 h each on one core)."""
     reynolds, duration = request.param
-    case = FixedCylinderCase(reynolds=reynolds, cells_per_diameter=20, upstream=16, downstream=16, height=24,
+    case = FixedCylinderCase(reynolds=reynolds, cells_per_diameter=20, upstream=24, downstream=16, height=48,
                              duration=duration, averaging_window=5.0)
     return reynolds, run(case)
 
 
 @pytest.mark.slow
 def test_steady_drag_eq15_within_five_percent_of_dennis_chang_and_fornberg(steady_run, request):
-    """The issue's target for the paper's force, eq. (15). Measured at Re = 40: C_d = 1.404, −7.0 % from the
-    mean of Dennis & Chang and Fornberg (1.510); at Re = 20 see docs/validation.md §4. Eq. (15) does not
-    converge to the references: 1.453 → 1.446 from 10 to 20 cells per d (inlet 8 d), while the momentum the
-    rigid-motion step removes (and the control-volume balance) does — see the next test."""
+    """The issue's target applied to the paper's estimator, eq. (15). It reads 10–13 % below the control-volume
+    balance at every resolution (tests/test_force_estimators.py shows why), so it misses: measured 1.796
+    (−12.2 / −10.2 %) at Re 20 and 1.368 (−10.1 / −8.7 %) at Re 40 (docs/validation.md §4)."""
     reynolds, r = steady_run
-    request.applymarker(pytest.mark.xfail(strict=True, reason="measured: eq. (15) is 6–8 % below the references "
-                                          "at 20 cells per d (docs/validation.md §4)"))
-    reference = 0.5 * (DENNIS_CHANG[reynolds] + FORNBERG[reynolds])
-    assert r.mean_drag == pytest.approx(reference, rel=0.05)
+    request.applymarker(pytest.mark.xfail(strict=True, reason="measured: eq. (15) reads 10-13 % low on a held "
+                                          "body (docs/validation.md section 4)"))
+    for reference in (DENNIS_CHANG[reynolds], FORNBERG[reynolds]):
+        assert r.mean_drag == pytest.approx(reference, rel=0.05)
 
 
 @pytest.mark.slow
 def test_steady_drag_momentum_exchange_within_five_percent_of_dennis_chang_and_fornberg(steady_run):
-    """The SPEC §8a momentum-exchange force in the same runs. Measured at Re = 40: 1.577, +4.4 % from 1.510."""
+    """The validated drag of a held body (SPEC §8a momentum exchange) within 5 % of *each* reference. Measured:
+    Re 20: 2.056 (+0.5 % Dennis & Chang, +2.8 % Fornberg), cv 2.053, drift −1.4e-3; Re 40: 1.538 (+1.1 %, +2.7 %),
+    cv 1.549, drift −8.5e-4."""
     reynolds, r = steady_run
-    reference = 0.5 * (DENNIS_CHANG[reynolds] + FORNBERG[reynolds])
-    assert r.mean_drag_momentum_exchange == pytest.approx(reference, rel=0.05)
+    assert abs(r.drag_drift) < 2e-3  # steady
+    for reference in (DENNIS_CHANG[reynolds], FORNBERG[reynolds]):
+        assert r.mean_drag_momentum_exchange == pytest.approx(reference, rel=0.05)
+    # and the momentum exchange is the drag the flow feels: the control-volume balance of a 2 d box
+    assert r.mean_drag_momentum_exchange == pytest.approx(r.drag_control_volume[2.0], rel=0.03)
 
 
 @pytest.mark.slow
