@@ -163,6 +163,7 @@ class SettlingSpec(BaseModel):
     speed_tolerance: float = Field(_CORE_SETTLING.speed_tolerance, gt=0, description="Mobile-disc speed below which it counts as at rest [in √(g d)].")
     hold_time: float = Field(_CORE_SETTLING.hold_time, ge=0, description="How long the speed must stay below the tolerance [in √(d/g)].")
     max_time: float = Field(_CORE_SETTLING.max_time, gt=0, description="Give up settling after this time [s]; the run then fails.")
+    coupling_scheme: CouplingScheme | None = Field(_CORE_SETTLING.coupling_scheme, description="Coupled-step order while settling [choice]: null (default) = the case's coupling_scheme; e.g. settle with 'explicit' and force with 'rigid_predictor' to compare schemes from one settled state.")
 
     def to_core(self) -> SettlingSettings:
         return SettlingSettings(**dict(self))

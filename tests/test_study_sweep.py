@@ -50,6 +50,8 @@ def _perturbed(path: str, info) -> object:
     if isinstance(value, float):
         return value * 0.9 if path != "specific_gravity" else 2.6
     if value is None:
+        if path.endswith("coupling_scheme"):
+            return "rigid_predictor"
         return 0.0001 if "time_step" in path else 7
     enum = [a for a in getattr(info.annotation, "__members__", {}).values()]
     return next(member.value for member in enum if member.value != value)

@@ -46,11 +46,15 @@ class SettlingSettings:
     speed_tolerance : mobile-disc speed below which it counts as at rest [in √(g d)] (default 1e-3).
     hold_time : how long the speed must stay below the tolerance [in √(d/g)] (default 1.0).
     max_time : give up settling after this time [s] (default 1.0); the run then fails.
+    coupling_scheme : coupling order while settling; None (default) = the case's ``coupling_scheme``.
+        Settling with the paper's order and forcing with another separates the effect of the scheme on
+        the onset from its effect on the settled state (docs/validation.md §4.5).
     """
 
     speed_tolerance: float = 1.0e-3
     hold_time: float = 1.0
     max_time: float = 1.0
+    coupling_scheme: CouplingScheme | None = None
 
 
 @dataclass(frozen=True)
@@ -389,9 +393,12 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     check_initial(state, grid, settings, "settling")
     contact_state = ContactState.empty()
 
+    settling_scheme = case.settling.coupling_scheme or case.coupling_scheme
+
     def advance(boundaries, phase: str) -> CoupledStepReport:
+        scheme = settling_scheme if phase == "settling" else case.coupling_scheme
         report = coupled_step(state, particles, contact_state, grid, boundaries, fluid, settings, case.contact, workspace,
-                              case.coupling_scheme)
+                              scheme)
         check_step(report.fluid, settings, phase)
         return report
 
