@@ -55,6 +55,13 @@ Coupling scheme (:class:`CouplingScheme`)
 
     ``ParticleForces.fluid_force`` then holds this momentum-exchange force; ``momentum_exchange_force``
     holds the same numbers.
+
+Inertia (measured, :mod:`mics_core.cases.accelerated_disc`, tests/test_added_mass.py)
+    In an impulsively accelerated flow the paper's order gives a *free* disc the potential-flow added mass
+    (b/a → 2/(s + 1), first order), but a *held* disc only the free disc's inertial force 2 s/(s + 1) ρ_f V a
+    instead of 2 ρ_f V a: the projection accelerates the disc region as free heavy fluid and step 8 stops it
+    afterwards. ``RIGID_PREDICTOR`` misses both (+20 % free, −14 % held at s = 2.5) because the projection
+    moves the imposed faces again. Neither treats contact-held particles as rigid inside the pressure solve.
 """
 
 from __future__ import annotations
