@@ -228,13 +228,18 @@ class ContactList:
         rows = self._rows(i, j)
         return float(self.normal_force[rows[0]]) if rows.size else 0.0
 
-    def normal_force_with(self, i: int, others) -> float:
-        """Σ f_n [N/m] over the active contacts of particle i with any of ``others`` (ids as in
-        :meth:`partners`); 0 if there is none."""
-        others = np.atleast_1d(np.asarray(others, dtype=np.int64))
+    def normal_force_with(self, i: int, partners: np.ndarray) -> float:
+        """Σ f_n [N/m] over the active contacts of particle i with the particles selected by the boolean
+        mask ``partners`` (one entry per particle; walls never count); 0 if there is none."""
         act = self.active
-        rows = act & (((self.first == i) & np.isin(self.second, others)) | ((self.second == i) & np.isin(self.first, others)))
-        return float(self.normal_force[rows].sum())
+        total = 0.0
+        low = act & (self.first == i) & (self.second >= 0)  # walls have negative ids, always in ``second``
+        if low.any():
+            total += float(self.normal_force[low][partners[self.second[low]]].sum())
+        high = act & (self.second == i)
+        if high.any():
+            total += float(self.normal_force[high][partners[self.first[high]]].sum())
+        return total
 
     def tangential_force_between(self, i: int, j: int) -> float:
         """Tangential force [N/m] on i along ẑ × n(i → j) (the same number seen from either side);

@@ -13,6 +13,7 @@ import pytest
 from mics_core.boundary import BoundaryConditions, Side
 from mics_core.contacts import (
     WALL_Y_LOW,
+    ContactList,
     ContactState,
     advance,
     contact_duration,
@@ -372,3 +373,20 @@ def test_fixed_particles_never_move():
     assert np.array_equal(p.position[0], start)
     assert np.all(p.velocity[0] == 0) and p.angular_velocity[0] == 0
     assert rep.contact_force[0, 1] < 0  # the fixed disc still receives its contact force
+
+
+def test_normal_force_with_sums_the_selected_partners_only():
+    """Σ f_n of particle 6 over its active contacts with the masked particles: not walls, not unselected
+    particles, not separated pairs, from either side of the (first, second) ordering."""
+    from mics_core.contacts import ContactList
+
+    first = np.array([2, 3, 6, 6, 4, 6])
+    second = np.array([6, 6, 7, -1, 6, 5])
+    status = np.array([1, 1, 1, 1, 2, 1])  # the pair (4, 6) has separated
+    force = np.array([1.0, 2.0, 4.0, 8.0, 16.0, 32.0])
+    zeros = np.zeros(6)
+    contacts = ContactList(first, second, status, force, zeros, np.zeros((6, 2)), np.zeros((6, 2)), zeros)
+    bed = np.zeros(8, dtype=bool)
+    bed[[2, 3, 4, 5]] = True
+    assert contacts.normal_force_with(6, bed) == 1.0 + 2.0 + 32.0
+    assert contacts.normal_force_with(7, bed) == 0.0
