@@ -304,7 +304,7 @@ CONTROL_VOLUME_HALF_WIDTHS = (1, 2, 3)
 CYLINDER_STATISTICS: dict[str, tuple[str, str]] = {
     # name: (unit, description); read from FixedCylinderResult
     "drag_coefficient": ("1", "mean C_d = 2 F_x/(rho_f U^2 d) over the averaging window, F from the paper's eq. (15) (reads 10-13 % low on a held body: docs/validation.md section 4)"),
-    "lift_coefficient": ("1", "mean C_l = 2 F_y/(rho_f U^2 d) over the averaging window, eq. (15)"),
+    "lift_coefficient": ("1", "mean C_l = 2 F_y/(rho_f U^2 d) over the averaging window, eq. (15) (the momentum-exchange C_l is in the time series)"),
     "drag_coefficient_momentum_exchange": ("1", "mean C_d from the momentum the rigid-motion step removes (SPEC 8a): the validated drag of a held body (agrees with a control-volume balance); NaN if the result lacks it"),
     "drag_drift": ("1", "relative change of C_d over the window (second half minus first half, over the mean): distance from a steady state"),
     "lift_amplitude": ("1", "(max - min)/2 of C_l over the window"),

@@ -360,7 +360,7 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
     if n < 4:
         errors.append(Problem("cells_per_diameter", f"{n} cells per cylinder diameter cannot represent the cylinder on the grid; at least 4 are needed"))
     elif n < 8:
-        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the eq. (15) drag is then uncertain by more than ~10 % (SPEC §8a; docs/validation.md §4 covers 10–20 cells per diameter)"))
+        warnings.append(Problem("cells_per_diameter", f"{n} cells per diameter is below the paper's 8: the drag is then uncertain by more than ~10 % (SPEC §8a; docs/validation.md §4 covers 10–40 cells per diameter)"))
     for name, length in (("upstream", case.upstream + case.downstream), ("height", case.height)):
         cells = length * n
         if abs(cells - round(cells)) > 1e-9:
@@ -406,8 +406,9 @@ def _cylinder_problems(case: FixedCylinderCaseSpec) -> tuple[list[Problem], list
                 f"{VISCOUS_NUMBER_LIMIT:g} (von Neumann κ_max 0.083 at c = 0.5, 0.043 at c = 0.7); C = 0.4 with κ = 0.2 blew up within 10 steps")))
     if case.density_ratio > 10.0:
         warnings.append(Problem("density_ratio", (
-            f"σ/ρ_f = {_g(case.density_ratio)}: the eq. (15) force on a held cylinder depends on the density assigned to it "
-            f"(docs/validation.md §4, Re = 40, 10 cells per d: C_d = 1.53 at σ/ρ_f = 2.5, 1.61 at 10, 2.49 at 1000)")))
+            f"σ/ρ_f = {_g(case.density_ratio)}: above 10 the drag of a held cylinder depends on the density assigned to it, "
+            f"the momentum-exchange C_d too (docs/validation.md §4, Re = 40, 20 cells per d: 1.702 at σ/ρ_f = 2.5 and 10, "
+            f"2.001 at 1000; eq. (15) 1.517, 1.603, 1.987)")))
     if case.pressure is not None and case.divergence_tolerance != _CORE_CYLINDER.divergence_tolerance:
         warnings.append(Problem("divergence_tolerance", "divergence_tolerance is not used when a pressure section is given (pressure.divergence_tolerance, in 1/s, applies)"))
     if not errors:
