@@ -34,7 +34,7 @@ def _sums(ws, state, grid, particles, velocity_before, dt):
     """Sums of (1), (2) and of the covered cells' momentum change rate Σ_c ρ_c ΔV (u^{n+1} − uⁿ)/Δt over
     the held particle's cells, x components [N/m]."""
     c = ws.coverage
-    sl = slice(c.offsets[0], c.offsets[1])
+    sl = c.particle_entries(0)
     i, j = c.cell_index[sl, 0], c.cell_index[sl, 1]
     alpha = c.fraction[sl]
     g = grid.interior

@@ -36,7 +36,7 @@ def band_speeds(density_ratio: float) -> tuple[float, list[tuple[int, float, flo
         report = coupled_step(setup.state, setup.particles, contacts, grid, setup.boundaries, setup.fluid,
                               setup.settings, parameters, ws)
     c = ws.coverage
-    entries = slice(c.offsets[0], c.offsets[1])
+    entries = c.particle_entries(0)
     i, j, alpha = c.cell_index[entries, 0], c.cell_index[entries, 1], c.fraction[entries]
     u = grid.interior(setup.state.velocity)
     speed = np.hypot(u[0], u[1]) / case.velocity

@@ -100,7 +100,7 @@ def first_step(case: AcceleratedDiscCase) -> ImpulsiveResponse:
                           ContactParameters(), workspace, scheme=case.scheme)
     check_step(report.fluid, settings, "accelerated disc")
     coverage = workspace.coverage
-    entries = slice(coverage.offsets[0], coverage.offsets[1])
+    entries = coverage.particle_entries(0)
     uncovered = np.ones(grid.shape, dtype=bool)
     uncovered[coverage.cell_index[entries, 0], coverage.cell_index[entries, 1]] = False
     a = float(grid.interior(state.velocity)[0][uncovered].mean()) / case.time_step

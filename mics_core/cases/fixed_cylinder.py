@@ -75,7 +75,7 @@ from ..coupling import CouplingScheme, CoupledWorkspace, coupled_step, place_par
 from ..grid import GHOST, Grid
 from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
 from ..particles import rigid_momentum_exchange
-from ..simulation import CourantLimitExceeded, NonFiniteState, PressureNotConverged, check_initial
+from ..simulation import check_initial, check_step
 from ..state import FlowState, ParticleSet
 
 
@@ -405,14 +405,17 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
     Raises
     ------
     mics_core.simulation.SimulationDiverged
-        (a subclass) if a step is non-finite, exceeds the Courant limit or C-HSMAC does not converge.
+        (a subclass, from :func:`~mics_core.simulation.check_initial` and :func:`~mics_core.simulation.check_step`) if
+        the time step is beyond the viscous bound, or a step is non-finite, exceeds the Courant limit or C-HSMAC does
+        not converge.
     """
     setup = build(case)
     grid, bcs, state, particles = setup.grid, setup.boundaries, setup.state, setup.particles
     settings, fluid = setup.settings, setup.fluid
     ws = CoupledWorkspace(grid, bcs, particles)
     place_particles(state, particles, fluid, ws)
-    check_initial(state, grid, settings, f"fixed cylinder Re = {case.reynolds:g}")
+    context = f"fixed cylinder Re = {case.reynolds:g}"
+    check_initial(state, grid, settings, context)
     contacts = ContactState.empty()
     contact_parameters = ContactParameters()
     dt = settings.time_step
@@ -430,14 +433,7 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
         report = coupled_step(state, particles, contacts, grid, bcs, fluid, settings, contact_parameters, ws,
                               scheme=case.coupling_scheme)
         fr = report.fluid
-        where = f"fixed cylinder Re = {case.reynolds:g}: step {fr.step}, t = {fr.time:.6g} s"
-        if not fr.finite:
-            raise NonFiniteState(f"{where}: non-finite velocity or pressure", fr)
-        if not fr.pressure_converged:
-            raise PressureNotConverged(f"{where}: C-HSMAC stopped at max|div u| = {fr.max_divergence:.4g} 1/s", fr)
-        if fr.max_courant > settings.courant_limit:
-            raise CourantLimitExceeded(f"{where}: Courant number {fr.max_courant:.4g} exceeds "
-                                       f"{settings.courant_limit:.4g} (Δt = {dt:.4g} s)", fr)
+        check_step(fr, settings, context)
         max_outer = max(max_outer, fr.outer_iterations)
         f = report.forces.fluid_force[0]
         drag[n], lift[n] = scale * f[0], scale * f[1]
