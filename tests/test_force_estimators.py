@@ -30,7 +30,7 @@ from mics_core.coupling import CoupledWorkspace, coupled_step, place_particles
 from mics_core.parameters import ContactParameters
 
 
-def _sums(ws, state, grid, particles, velocity_before, dt):
+def _sums(ws, state, grid, particles, velocity_before, dt, fluid_density):
     """Sums of (1), (2) and of the covered cells' momentum change rate Σ_c ρ_c ΔV (u^{n+1} − uⁿ)/Δt over
     the held particle's cells, x components [N/m]."""
     c = ws.coverage
@@ -44,7 +44,7 @@ def _sums(ws, state, grid, particles, velocity_before, dt):
     u_n = velocity_before[i, j]
     dv = grid.dx * grid.dy
     closed = float(np.sum(alpha * (rho * u_n / dt + (rho - sigma) * a)) * dv)
-    steady = float(np.sum((1.0 - alpha) * 1000.0 * a) * dv)
+    steady = float(np.sum((1.0 - alpha) * fluid_density * a) * dv)
     change = float(np.sum(rho * (g(state.velocity[0])[i, j] - u_n)) * dv / dt)
     return closed, steady, change
 
@@ -61,7 +61,6 @@ def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio):
                              duration=15.0, averaging_window=2.0, density_ratio=density_ratio)
     setup = build(case)
     grid, bcs, state, particles = setup.grid, setup.boundaries, setup.state, setup.particles
-    assert setup.fluid.density == 1000.0
     ws = CoupledWorkspace(grid, bcs, particles)
     place_particles(state, particles, setup.fluid, ws)
     contacts, parameters = ContactState.empty(), ContactParameters()
@@ -72,7 +71,7 @@ def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio):
         before = grid.interior(state.velocity[0]).copy()
         report = coupled_step(state, particles, contacts, grid, bcs, setup.fluid, setup.settings, parameters, ws)
         gap = report.momentum_exchange_force[0, 0] - report.forces.fluid_force[0, 0]
-        closed, steady, change = _sums(ws, state, grid, particles, before, dt)
+        closed, steady, change = _sums(ws, state, grid, particles, before, dt, setup.fluid.density)
         scale = abs(report.momentum_exchange_force[0, 0])
         worst_closed = max(worst_closed, abs(gap - closed) / scale, abs(closed - steady + change) / scale)
     assert worst_closed < 1e-10  # identity (1) and (1) − (2) = −change, every step
