@@ -6,8 +6,8 @@ call of a fresh install compiles; the script warms up before timing). Single pro
 For each coupling (constrained, the default, and the paper's order):
 
 1. ``run()`` end to end (settling + forcing, stopping after release as the case does);
-2. 2000 forcing steps of the real :func:`mics_core.coupling.coupled_step` after settling, **without** the early
-   stop: ms per step, ns per cell-step, C-HSMAC solves and outer/inner iterations per step, and a cProfile
+2. 2000 forcing steps of the real coupled run loop (:class:`mics_core.coupled_simulation.CoupledSimulation`, the
+   one every case uses, guards and all) after settling, **without** the early stop: ms per step, ns per cell-step, C-HSMAC solves and outer/inner iterations per step, and a cProfile
    split of the time over the functions that take most of it (profiled separately, so the timing above is
    not slowed by the profiler).
 
@@ -26,39 +26,35 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-from mics_core import contacts  # noqa: E402
-from mics_core.cases.incipient_motion import IncipientMotionCase, build, run, solver_settings  # noqa: E402
-from mics_core.coupling import CoupledWorkspace, CouplingScheme, coupled_step, place_particles  # noqa: E402
-from mics_core.state import FlowState  # noqa: E402
+from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, run, scene  # noqa: E402
+from mics_core.coupled_simulation import CoupledSimulation  # noqa: E402
+from mics_core.coupling import CouplingScheme  # noqa: E402
+from mics_core.forcing import Forcing  # noqa: E402
 
 
-def _settled(case: IncipientMotionCase):
-    setup = build(case)
-    settings = solver_settings(case, setup)
-    state = FlowState.at_rest(setup.grid, setup.fluid.density, setup.fluid.dynamic_viscosity)
-    particles = setup.particles.copy()
-    workspace = CoupledWorkspace(setup.grid, setup.settling_boundaries, particles)
-    place_particles(state, particles, setup.fluid, workspace)
-    contact_state = contacts.ContactState.empty()
-    for _ in range(400):  # settle (not timed)
-        coupled_step(state, particles, contact_state, setup.grid, setup.settling_boundaries, setup.fluid, settings,
-                     case.contact, workspace, case.coupling_scheme)
-    return setup, settings, state, particles, workspace, contact_state
+def _settled(case: IncipientMotionCase) -> CoupledSimulation:
+    """The case's simulation after 400 settling steps (not timed), switched to its forcing."""
+    simulation = CoupledSimulation(scene(case))
+    simulation.run(steps=400, phase="settling")
+    simulation.restart_clock()
+    simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(case))
+    return simulation
 
 
 def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False) -> dict:
-    """Time ``steps`` forcing steps of the real coupled step; returns the measured costs."""
-    setup, settings, state, particles, workspace, contact_state = _settled(case)
-    solves = outer = inner = 0
+    """Time ``steps`` forcing steps of the real coupled run loop; returns the measured costs."""
+    simulation = _settled(case)
+    counts = dict(solves=0, outer=0, inner=0)
+
+    def count(sim, report):
+        counts["solves"] += report.constraint.iterations if report.constraint is not None else 1
+        counts["outer"] += report.fluid.outer_iterations
+        counts["inner"] += report.fluid.inner_iterations
+
+    simulation.add_observer(count)
 
     def loop():
-        nonlocal solves, outer, inner
-        for _ in range(steps):
-            report = coupled_step(state, particles, contact_state, setup.grid, setup.forcing_boundaries, setup.fluid,
-                                  settings, case.contact, workspace, case.coupling_scheme)
-            solves += report.constraint.iterations if report.constraint is not None else 1
-            outer += report.fluid.outer_iterations
-            inner += report.fluid.inner_iterations
+        simulation.run(steps=steps, phase="forcing")
 
     profiler = cProfile.Profile() if profile else None
     start = time.perf_counter()
@@ -67,8 +63,10 @@ def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False) 
     else:
         loop()
     wall = time.perf_counter() - start
-    result = dict(wall=wall, per_step=wall / steps, per_cell_step=wall / (steps * setup.grid.cells),
-                  solves=solves / steps, outer=outer / steps, inner=inner / steps, cells=setup.grid.cells)
+    cells = simulation.grid.cells
+    result = dict(wall=wall, per_step=wall / steps, per_cell_step=wall / (steps * cells),
+                  solves=counts["solves"] / steps, outer=counts["outer"] / steps, inner=counts["inner"] / steps,
+                  cells=cells)
     if profiler is not None:
         text = io.StringIO()
         pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(8)

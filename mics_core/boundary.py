@@ -22,7 +22,7 @@ stencil, docs/method.md §4.1) is implemented in :mod:`mics_core.ghosts`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 
@@ -44,6 +44,25 @@ class BoundaryKind(Enum):
     def fixes_normal_velocity(self) -> bool:
         """True where the normal face velocity is prescribed (walls and inlets): ∂φ/∂n = 0."""
         return self in (BoundaryKind.NO_SLIP, BoundaryKind.FREE_SLIP, BoundaryKind.INLET)
+
+
+class Edge(Enum):
+    """Which side of the rectangle: the low or high end of the x or y axis."""
+
+    X_LOW = "x_low"
+    X_HIGH = "x_high"
+    Y_LOW = "y_low"
+    Y_HIGH = "y_high"
+
+    @property
+    def axis(self) -> int:
+        """0 for the x sides, 1 for the y sides."""
+        return 0 if self in (Edge.X_LOW, Edge.X_HIGH) else 1
+
+    @property
+    def high(self) -> bool:
+        """True at the high end of the axis."""
+        return self in (Edge.X_HIGH, Edge.Y_HIGH)
 
 
 class InletProfile(Enum):
@@ -128,6 +147,14 @@ class BoundaryConditions:
     def side(self, axis: int, high: bool) -> Side:
         """The side at the low or high end of ``axis``."""
         return ((self.x_low, self.x_high), (self.y_low, self.y_high))[axis][int(high)]
+
+    def at(self, edge: Edge) -> Side:
+        """The side at ``edge``."""
+        return getattr(self, edge.value)
+
+    def with_side(self, edge: Edge, side: Side) -> "BoundaryConditions":
+        """A copy with ``side`` at ``edge`` (the pressure drop kept)."""
+        return replace(self, **{edge.value: side})
 
     def periodic(self, axis: int) -> bool:
         """True if ``axis`` is periodic."""

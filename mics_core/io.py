@@ -10,11 +10,12 @@ File layout (``<name>.h5``)
     /provenance      attributes: mics version, git revision (``git rev-parse HEAD``, "unknown" when not
                      available), python/numpy/numba/h5py versions, host, platform, UTC time of writing
     /time_series     one 1-D dataset per column (one row per forcing step), each with a ``units``
-                     attribute (TIME_SERIES_UNITS of the case module); group attribute ``columns`` keeps
+                     attribute (the units the caller passed, e.g. a case's TIME_SERIES_UNITS); ``columns`` keeps
                      the column order
-    /events          attributes ``t_D``, ``t_D_star``, ``t_C1``, ``t_C2`` [s] and ``<name>_normalised``
-                     [t/√(d/g)], plus ``time_unit`` = √(d/g) [s]; NaN where an event did not happen
-    /statistics      attributes, one per statistic (see :class:`mics_core.diagnostics.OnsetStatistics`)
+    /events          one attribute per event time [s] (e.g. the incipient-motion case's ``t_D``, ``t_C1``) and
+                     ``<name>_normalised`` = t / ``time_unit``, plus ``time_unit`` [s] (the caller's scale, e.g.
+                     √(d/g)); NaN where an event did not happen
+    /statistics      attributes, one per statistic (a mapping of numbers from the caller)
     /snapshots       resizable datasets appended during the run (:class:`SnapshotWriter`):
                      ``time`` (n,) [s], ``step`` (n,), one (n, nx, ny) dataset per field on interior
                      cells (``velocity_x``, ``velocity_y`` [m/s], ``pressure`` [Pa], ``vorticity`` [1/s],
@@ -89,13 +90,6 @@ __all__ = [
 
 FORMAT_VERSION = 1
 
-
-def _contract():
-    """TIME_SERIES_UNITS and EVENT_NAMES of the case module, imported lazily so that the case module
-    may itself import this one (its run loop writes output) without a circular import."""
-    from .cases.incipient_motion import EVENT_NAMES, TIME_SERIES_UNITS
-
-    return TIME_SERIES_UNITS, EVENT_NAMES
 
 SNAPSHOT_FIELDS: dict[str, str] = {
     "velocity_x": "m/s",
@@ -269,12 +263,11 @@ def _temporary(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
-def write_time_series_csv(path, series: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None) -> Path:
+def write_time_series_csv(path, series: Mapping[str, np.ndarray], units: Mapping[str, str]) -> Path:
     """Write the time series as CSV (atomically): a ``# units: name=unit; ...`` comment line, a header
-    of column names, one row per step (``repr`` floats, so values round-trip exactly).
-    ``units`` defaults to TIME_SERIES_UNITS."""
+    of column names, one row per step (``repr`` floats, so values round-trip exactly). ``units`` names the
+    columns the series may have and their units (the caller's contract, e.g. a case's ``TIME_SERIES_UNITS``)."""
     path = Path(path)
-    units = _contract()[0] if units is None else units
     arrays = _check_series(series, units)
     tmp = _temporary(path)
     try:
@@ -486,15 +479,17 @@ class RunWriter:
         The configuration (stored as JSON and as flattened attributes).
     grid : Grid, optional
         Needed for snapshots.
-    units : mapping, optional
-        Units of the time-series columns (default TIME_SERIES_UNITS; pass a superset to add columns).
+    units : mapping
+        Units of the time-series columns, from the caller (e.g. a case module's ``TIME_SERIES_UNITS``):
+        :meth:`write_time_series` accepts exactly these columns (a superset of the series is fine).
     snapshot_fields : mapping name → unit
         Fields of each snapshot (default :data:`SNAPSHOT_FIELDS`).
     particle_diameters : array_like, optional
         Store particle positions with each snapshot.
     time_unit : float, optional
-        √(d/g) [s] for normalised event times; default from the case's ``particle_diameter`` and
-        ``gravity`` when it has them.
+        The time scale [s] (e.g. √(d/g)) by which event times are normalised; NaN normalised times without it.
+    event_names : sequence of str
+        Events :meth:`write_events` requires (other names are allowed as well).
     write_csv, write_xdmf_file : bool
         Side files (default True; the XDMF only if there are snapshots).
     keep_failed : bool
@@ -502,7 +497,8 @@ class RunWriter:
 
     Examples
     --------
-    >>> with RunWriter(folder / "result.h5", case, grid=grid) as out:   # doctest: +SKIP
+    >>> with RunWriter(folder / "result.h5", case, grid=grid, units=UNITS, time_unit=tau,
+    ...                event_names=("t_C1",)) as out:   # doctest: +SKIP
     ...     out.append_snapshot(t, step, fields)
     ...     out.write_time_series(recorder.as_dict())
     ...     out.write_events(events); out.write_statistics(stats)
@@ -514,23 +510,23 @@ class RunWriter:
         case,
         *,
         grid: Grid | None = None,
-        units: Mapping[str, str] | None = None,
+        units: Mapping[str, str],
         snapshot_fields: Mapping[str, str] = SNAPSHOT_FIELDS,
         particle_diameters=None,
         time_unit: float | None = None,
+        event_names: tuple[str, ...] = (),
         write_csv: bool = True,
         write_xdmf_file: bool = True,
         keep_failed: bool = False,
     ):
         self.path = Path(path)
         self.tmp_path = _temporary(self.path)
-        self.units = dict(_contract()[0] if units is None else units)
+        self.units = dict(units)
+        self.event_names = tuple(event_names)
         self.write_csv = write_csv
         self.write_xdmf_file = write_xdmf_file
         self.keep_failed = keep_failed
         self.config = case_to_dict(case)
-        if time_unit is None and {"particle_diameter", "gravity"} <= set(self.config):
-            time_unit = float(np.sqrt(self.config["particle_diameter"] / self.config["gravity"]))
         self.time_unit = time_unit
         self._series: dict[str, np.ndarray] | None = None
         self.file = h5py.File(self.tmp_path, "w")
@@ -568,7 +564,7 @@ class RunWriter:
         return k
 
     def write_time_series(self, series: Mapping[str, np.ndarray]) -> None:
-        """Store the time series (dict of 1-D arrays of one length, keyed by TIME_SERIES_UNITS names)."""
+        """Store the time series (dict of 1-D arrays of one length, keyed by names of ``units``)."""
         arrays = _check_series(series, self.units)
         if "time_series" in self.file:
             del self.file["time_series"]
@@ -579,14 +575,14 @@ class RunWriter:
         self._series = arrays
 
     def write_events(self, events: Mapping[str, float]) -> None:
-        """Store the event times [s] (keys EVENT_NAMES, extra keys allowed) and their normalised values."""
-        missing = [name for name in _contract()[1] if name not in events]
+        """Store the event times [s] (the ``event_names`` and any others) and their values over ``time_unit``."""
+        missing = [name for name in self.event_names if name not in events]
         if missing:
             raise ValueError(f"events lack {missing}")
         group = self.file.require_group("events")
         unit = self.time_unit if self.time_unit else float("nan")
         group.attrs["time_unit"] = unit
-        group.attrs["units"] = "s; *_normalised in t/sqrt(d/g)"
+        group.attrs["units"] = "s; *_normalised in t/time_unit"
         for name, value in events.items():
             group.attrs[name] = float(value)
             group.attrs[f"{name}_normalised"] = float(value) / unit

@@ -16,11 +16,10 @@ import numpy as np
 import pytest
 
 from mics_core.cases.fixed_cylinder import FixedCylinderCase, build
-from mics_core.contacts import ContactState
-from mics_core.coupling import CoupledWorkspace, CouplingScheme, coupled_step, place_particles
-from mics_core.parameters import ContactParameters, FluidProperties
-from mics_core.simulation import check_initial, check_step
-from mics_core.state import ParticleSet
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.coupling import CouplingScheme
+from mics_core.parameters import FluidProperties
+from mics_core.scene import Disc, Motion, ReleaseAtTime
 
 
 def _pressed_disc(held: bool, scheme: CouplingScheme, duration: float = 15.0) -> dict:
@@ -28,33 +27,31 @@ def _pressed_disc(held: bool, scheme: CouplingScheme, duration: float = 15.0) ->
                              coupling_scheme=scheme, fluid=FluidProperties(gravity=(0.0, 0.0)))
     setup = build(case)
     d = case.diameter
-    centre = setup.particles.position[0]
-    stoppers = [centre + 0.75 * d * np.array([math.cos(a), math.sin(a)]) for a in (math.radians(45), math.radians(-45))]
-    particles = ParticleSet.from_discs([centre, *stoppers], [d, 0.5 * d, 0.5 * d], case.density_ratio * 1000.0,
-                                       fixed=[True, True, True])
-    state, grid, bcs, fluid, settings = setup.state, setup.grid, setup.boundaries, setup.fluid, setup.settings
-    workspace = CoupledWorkspace(grid, bcs, particles)
-    place_particles(state, particles, fluid, workspace)
-    check_initial(state, grid, settings, "pressed disc")
-    contacts = ContactState.empty()
+    centre = tuple(setup.particles.position[0])
+    stoppers = [tuple(np.asarray(centre) + 0.75 * d * np.array([math.cos(a), math.sin(a)]))
+                for a in (math.radians(45), math.radians(-45))]
+    density = case.density_ratio * 1000.0
+    settings = setup.settings
     steps = math.ceil(duration * case.convective_time / settings.time_step)
     window = max(1, steps // 5)
-    fluid_force, contact_force = [], []
-    x0 = particles.position[0].copy()
     release = steps // 3  # the impulsive start is taken held; a resting disc is released into the developed flow
-    contact_parameters = ContactParameters()
-    for n in range(steps):
-        if n == release and not held:
-            particles.fixed[0] = False
-        report = coupled_step(state, particles, contacts, grid, bcs, fluid, settings, contact_parameters, workspace,
-                              scheme=scheme)
-        check_step(report.fluid, settings, "pressed disc")
-        if n >= steps - window:
+    discs = (Disc(centre, d, density, Motion.FIXED if held else Motion.HELD),
+             *(Disc(s, 0.5 * d, density, Motion.FIXED) for s in stoppers))
+    scene = setup.scene().with_changes(particles=discs, name="pressed disc", release=ReleaseAtTime(release * settings.time_step))
+    simulation = CoupledSimulation(scene)
+    fluid_force, contact_force = [], []
+
+    def average(sim, report):
+        if sim.state.step > steps - window:
             fluid_force.append(report.forces.fluid_force[0].copy())
             contact_force.append(report.forces.contact_force[0].copy())
-    scale = 0.5 * fluid.density * case.velocity ** 2 * d
+
+    simulation.add_observer(average)
+    simulation.run(steps=steps)
+    assert held or simulation.events["release"] == pytest.approx(release * settings.time_step)
+    scale = 0.5 * setup.fluid.density * case.velocity ** 2 * d
     return dict(time_step=settings.time_step, fluid=np.mean(fluid_force, axis=0) / scale, contact=np.mean(contact_force, axis=0) / scale,
-                drift=float(np.linalg.norm(particles.position[0] - x0) / d))
+                drift=float(np.linalg.norm(simulation.particles.position[0] - np.asarray(centre)) / d))
 
 
 @pytest.fixture(scope="module")

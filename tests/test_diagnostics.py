@@ -4,7 +4,7 @@ U_ref, bed shear stress, vorticity, events and statistics on synthetic data."""
 import numpy as np
 import pytest
 
-from mics_core import diagnostics as dg
+from mics_core.cases import incipient_diagnostics as dg
 from mics_core.cases.incipient_motion import EVENT_NAMES, OnsetRule, ReferenceVelocity
 from mics_core.grid import GHOST, Grid
 

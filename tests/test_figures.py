@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mics_core import diagnostics as dg
+from mics_core.cases import incipient_diagnostics as dg
 from mics_core import io
 from mics_core.cases.incipient_motion import TIME_SERIES_UNITS, IncipientMotionCase
 from mics_core.grid import Grid
@@ -73,7 +73,8 @@ def test_make_figures_from_stored_run(tmp_path):
     series = _series()
     events = {"t_D": 0.1, "t_D_star": float("nan"), "t_D_torque": 0.09, "t_C1": 0.12, "t_C2": float("nan")}
     fields = {name: snapshot.get(name, np.zeros(grid.shape)) for name in io.SNAPSHOT_FIELDS}
-    with io.RunWriter(tmp_path / "run.h5", IncipientMotionCase(), grid=grid, particle_diameters=np.full(7, D)) as out:
+    with io.RunWriter(tmp_path / "run.h5", IncipientMotionCase(), grid=grid, particle_diameters=np.full(7, D),
+                      units=TIME_SERIES_UNITS) as out:
         out.append_snapshot(0.1, 500, fields, particle_positions=snapshot["particle_position"])
         out.write_time_series(series)
         out.write_events(events)

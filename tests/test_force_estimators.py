@@ -25,9 +25,8 @@ import numpy as np
 import pytest
 
 from mics_core.cases.fixed_cylinder import FixedCylinderCase, build
-from mics_core.contacts import ContactState
-from mics_core.coupling import CouplingScheme, CoupledWorkspace, coupled_step, place_particles
-from mics_core.parameters import ContactParameters
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.coupling import CouplingScheme
 
 
 def _sums(ws, state, grid, particles, velocity_before, dt, fluid_density):
@@ -60,17 +59,14 @@ def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio):
     case = FixedCylinderCase(reynolds=20, cells_per_diameter=8, upstream=4, downstream=8, height=8,
                              duration=15.0, averaging_window=2.0, density_ratio=density_ratio)
     setup = build(case)
-    grid, bcs, state, particles = setup.grid, setup.boundaries, setup.state, setup.particles
-    ws = CoupledWorkspace(grid, bcs, particles)
-    place_particles(state, particles, setup.fluid, ws)
-    contacts, parameters = ContactState.empty(), ContactParameters()
+    simulation = CoupledSimulation(setup.scene().with_changes(coupling_scheme=CouplingScheme.PAPER))
+    grid, state, particles, ws = setup.grid, simulation.state, simulation.particles, simulation.workspace
     dt = setup.settings.time_step
     steps = case.steps()
     worst_closed = 0.0
     for n in range(steps):
         before = grid.interior(state.velocity[0]).copy()
-        report = coupled_step(state, particles, contacts, grid, bcs, setup.fluid, setup.settings, parameters, ws,
-                              scheme=CouplingScheme.PAPER)
+        report = simulation.advance()
         gap = report.momentum_exchange_force[0, 0] - report.forces.fluid_force[0, 0]
         closed, steady, change = _sums(ws, state, grid, particles, before, dt, setup.fluid.density)
         scale = abs(report.momentum_exchange_force[0, 0])

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
-from mics_core import diagnostics as dg
+from mics_core.cases import incipient_diagnostics as dg
 from mics_core import io
 from mics_core.cases.incipient_motion import EVENT_NAMES, TIME_SERIES_UNITS, IncipientMotionCase
 from mics_core.grid import Grid
@@ -38,7 +38,8 @@ def _write_run(path, grid, case, snapshots=3):
     stats = dg.onset_statistics(series, events)
     fields = [_fields(grid, k) for k in range(snapshots)]
     positions = [np.random.default_rng(10 + k).random((7, 2)) for k in range(snapshots)]
-    with io.RunWriter(path, case, grid=grid, particle_diameters=np.full(7, 0.01)) as out:
+    with io.RunWriter(path, case, grid=grid, particle_diameters=np.full(7, 0.01), units=TIME_SERIES_UNITS,
+                      time_unit=math.sqrt(case.particle_diameter / case.gravity), event_names=EVENT_NAMES) as out:
         for k in range(snapshots):
             out.append_snapshot(0.002 * k, 10 * k, fields[k], particle_positions=positions[k])
         assert not path.exists()  # nothing final before the run finishes
@@ -157,20 +158,20 @@ def test_xdmf_well_formed_and_references_datasets(tmp_path, grid):
 def test_atomic_write_leaves_nothing_on_failure(tmp_path, grid):
     path = tmp_path / "result.h5"
     with pytest.raises(RuntimeError, match="solver blew up"):
-        with io.RunWriter(path, IncipientMotionCase(), grid=grid) as out:
+        with io.RunWriter(path, IncipientMotionCase(), grid=grid, units=TIME_SERIES_UNITS) as out:
             out.append_snapshot(0.0, 0, _fields(grid, 0))
             out.write_time_series(_series())
             raise RuntimeError("solver blew up")
     assert list(tmp_path.iterdir()) == []
 
     with pytest.raises(RuntimeError):
-        with io.RunWriter(path, IncipientMotionCase(), keep_failed=True):
+        with io.RunWriter(path, IncipientMotionCase(), units=TIME_SERIES_UNITS, keep_failed=True):
             raise RuntimeError("again")
     assert [p.name for p in tmp_path.iterdir()] == ["result.failed.h5"]
 
 
 def test_unknown_column_and_bad_shapes_rejected(tmp_path, grid):
-    with io.RunWriter(tmp_path / "a.h5", {"name": "plain mapping"}, grid=grid) as out:
+    with io.RunWriter(tmp_path / "a.h5", {"name": "plain mapping"}, grid=grid, units=TIME_SERIES_UNITS) as out:
         with pytest.raises(ValueError, match="without units"):
             out.write_time_series({"time": np.zeros(3), "mystery": np.zeros(3)})
         with pytest.raises(ValueError, match="one length"):
@@ -208,7 +209,7 @@ def test_core_output_modules_import_no_study_dependencies():
     import subprocess
     import sys
 
-    code = "import sys, mics_core.io, mics_core.diagnostics; print(sorted(m for m in ('pandas', 'matplotlib', 'pydantic') if m in sys.modules))"
+    code = "import sys, mics_core.io, mics_core.cases.incipient_diagnostics; print(sorted(m for m in ('pandas', 'matplotlib', 'pydantic') if m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
 

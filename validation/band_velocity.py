@@ -15,9 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from mics_core.cases.fixed_cylinder import FixedCylinderCase, build
-from mics_core.contacts import ContactState
-from mics_core.coupling import CoupledWorkspace, coupled_step, place_particles
-from mics_core.parameters import ContactParameters
+from mics_core.coupled_simulation import CoupledSimulation
 
 BINS = ((0.0, 0.05), (0.05, 0.15), (0.15, 0.3), (0.3, 0.5), (0.5, 0.8), (0.8, 1.0))
 """α bins (lower bound exclusive); fully covered cells (α = 1) are left out."""
@@ -29,16 +27,12 @@ def band_speeds(density_ratio: float) -> tuple[float, list[tuple[int, float, flo
                              density_ratio=density_ratio, duration=10.0)
     setup = build(case)
     grid = setup.grid
-    ws = CoupledWorkspace(grid, setup.boundaries, setup.particles)
-    place_particles(setup.state, setup.particles, setup.fluid, ws)
-    contacts, parameters = ContactState.empty(), ContactParameters()
-    for _ in range(case.steps()):
-        report = coupled_step(setup.state, setup.particles, contacts, grid, setup.boundaries, setup.fluid,
-                              setup.settings, parameters, ws)
-    c = ws.coverage
+    simulation = CoupledSimulation(setup.scene())
+    report = simulation.run(steps=case.steps()).report
+    c = simulation.workspace.coverage
     entries = c.particle_entries(0)
     i, j, alpha = c.cell_index[entries, 0], c.cell_index[entries, 1], c.fraction[entries]
-    u = grid.interior(setup.state.velocity)
+    u = grid.interior(simulation.state.velocity)
     speed = np.hypot(u[0], u[1]) / case.velocity
     covered = np.zeros(grid.shape, dtype=bool)
     covered[i, j] = True

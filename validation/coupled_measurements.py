@@ -26,11 +26,12 @@ import numpy as np
 
 from mics_core.boundary import BoundaryConditions
 from mics_core.cases.incipient_motion import IncipientMotionCase, build
-from mics_core.contacts import ContactState
-from mics_core.coupling import CoupledWorkspace, CouplingScheme, coupled_step, place_particles
+from mics_core.cases.incipient_motion import scene as incipient_scene
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.coupling import CouplingScheme
 from mics_core.grid import Grid
 from mics_core.parameters import ContactParameters, FluidProperties, GravityPlacement, SolverSettings
-from mics_core.state import FlowState, ParticleSet
+from mics_core.scene import Disc, Scene, UniformFlow
 
 
 def resting_disc(placement: GravityPlacement, time_step: float = 2e-4, cells: int = 8, settle_time: float = 0.04,
@@ -40,27 +41,21 @@ def resting_disc(placement: GravityPlacement, time_step: float = 2e-4, cells: in
     probe = IncipientMotionCase(cells_per_diameter=cells)
     weight = (probe.specific_gravity - 1) * probe.fluid_density * probe.gravity * math.pi * probe.particle_diameter**2 / 4
     gap = -2.0 * weight / (3.0 * contact.normal_stiffness) / probe.particle_diameter
-    s = build(IncipientMotionCase(cells_per_diameter=cells, initial_gap=gap))
-    flow = FlowState.at_rest(s.grid, s.fluid.density, s.fluid.dynamic_viscosity)
-    p = s.particles.copy()
-    m = s.mobile_index
-    ws = CoupledWorkspace(s.grid, s.settling_boundaries, p)
-    place_particles(flow, p, s.fluid, ws)
-    cs = ContactState.empty()
+    case = IncipientMotionCase(cells_per_diameter=cells, initial_gap=gap, coupling_scheme=scheme,
+                               gravity_placement=placement, time_step=time_step)
+    s = build(case)
     settings = SolverSettings(time_step=time_step, gravity_placement=placement)
+    simulation = CoupledSimulation(incipient_scene(case, s).with_changes(settings=settings, contact=contact))
+    flow, p = simulation.state, simulation.particles
+    m = s.mobile_index
     d = p.diameter[m]
     vs = math.sqrt(probe.gravity * d)
     fg = s.submerged_weight
-
-    def one():
-        return coupled_step(flow, p, cs, s.grid, s.settling_boundaries, s.fluid, settings, contact, ws, scheme=scheme)
-
-    for _ in range(int(round(settle_time / time_step))):
-        one()
+    simulation.run(steps=int(round(settle_time / time_step)))
     x0 = p.position[m].copy()
     fluid, contact_force, body, umax, urms = [], [], [], 0.0, []
     for _ in range(hold_steps):
-        r = one()
+        r = simulation.advance()
         fluid.append(r.forces.fluid_force[m])
         contact_force.append(r.forces.contact_force[m])
         body.append(r.forces.body_force[m])
@@ -81,23 +76,17 @@ def neutral_disc(start_with_flow: bool, steps: int = 2000, cells: int = 8, speed
     d = 0.01
     n = box * cells
     grid = Grid(n, n, box * d, box * d)
-    bcs = BoundaryConditions.fully_periodic()
     fluid = FluidProperties(gravity=(0.0, 0.0))
-    flow = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
-    flow.velocity[0][...] = speed
-    flow.face_velocity[0, :, :n] = speed
-    p = ParticleSet.from_discs([[(box / 2 - 0.7) * d, (box / 2 + 0.1) * d]], d, fluid.density)
-    if start_with_flow:
-        p.velocity[0, 0] = speed
-    ws = CoupledWorkspace(grid, bcs, p)
-    place_particles(flow, p, fluid, ws)
     h = d / cells
     dt = min(0.3 * h / speed, 0.1 * h * h / fluid.kinematic_viscosity)
-    settings = SolverSettings(time_step=dt)
-    cs = ContactState.empty()
+    disc = Disc(((box / 2 - 0.7) * d, (box / 2 + 0.1) * d), d, fluid.density,
+                velocity=(speed if start_with_flow else 0.0, 0.0))
+    simulation = CoupledSimulation(Scene(grid, BoundaryConditions.fully_periodic(), fluid, SolverSettings(time_step=dt),
+                                         (disc,), initial_flow=UniformFlow((speed, 0.0)), coupling_scheme=scheme,
+                                         name="neutral disc"))
+    flow, p = simulation.state, simulation.particles
     momentum0 = float((grid.interior(flow.density) * grid.interior(flow.velocity[0])).sum() * grid.cell_volume)
-    for _ in range(steps):
-        coupled_step(flow, p, cs, grid, bcs, fluid, settings, ContactParameters(), ws, scheme=scheme)
+    simulation.run(steps=steps)
     phi = math.pi * d * d / 4 / (grid.length_x * grid.length_y)
     momentum = float((grid.interior(flow.density) * grid.interior(flow.velocity[0])).sum() * grid.cell_volume)
     u = grid.interior(flow.velocity)

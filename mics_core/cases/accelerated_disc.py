@@ -24,12 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..boundary import BoundaryConditions
-from ..contacts import ContactState
-from ..coupling import advection_splitting_for, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
+from ..coupled_simulation import CoupledSimulation
+from ..coupling import CouplingScheme, advection_splitting_for
+from ..forcing import Forcing
 from ..grid import Grid
-from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
-from ..simulation import check_initial, check_step
-from ..state import FlowState, ParticleSet
+from ..parameters import FluidProperties, PressureSettings, SolverSettings
+from ..scene import Disc, Motion, Scene
 
 ADDED_MASS_COEFFICIENT = 1.0
 """C_a of a circular cylinder in unbounded potential flow [1]."""
@@ -79,31 +79,35 @@ class ImpulsiveResponse:
     momentum_exchange_ratio: float
 
 
-def first_step(case: AcceleratedDiscCase) -> ImpulsiveResponse:
-    """Run one coupled step from rest and return the :class:`ImpulsiveResponse`."""
+def build(case: AcceleratedDiscCase) -> Scene:
+    """The :class:`~mics_core.scene.Scene` of ``case``: the periodic box driven by G from rest, one disc."""
     d = case.diameter
     length = case.box * d
     n = case.box * case.cells_per_diameter
     grid = Grid(n, n, length, length)
     fluid = FluidProperties(density=case.fluid.density, kinematic_viscosity=case.fluid.kinematic_viscosity,
                             gravity=(0.0, 0.0))
-    boundaries = BoundaryConditions.fully_periodic().with_pressure_drop(case.pressure_gradient * length)
-    state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
     centre = (0.5 * length + 0.13 * grid.dx, 0.5 * length + 0.07 * grid.dx)
-    particles = ParticleSet.from_discs([centre], d, case.specific_gravity * fluid.density, fixed=case.held)
-    workspace = CoupledWorkspace(grid, boundaries, particles)
-    place_particles(state, particles, fluid, workspace)
+    disc = Disc(centre, d, case.specific_gravity * fluid.density, Motion.FIXED if case.held else Motion.FREE)
     settings = SolverSettings(time_step=case.time_step, advection_splitting=advection_splitting_for(case.scheme),
                               pressure=PressureSettings(divergence_tolerance=1e-10 / grid.dx))
-    check_initial(state, grid, settings, "accelerated disc")
-    report = coupled_step(state, particles, ContactState.empty(), grid, boundaries, fluid, settings,
-                          ContactParameters(), workspace, scheme=case.scheme)
-    check_step(report.fluid, settings, "accelerated disc")
-    coverage = workspace.coverage
+    return Scene(grid, BoundaryConditions.fully_periodic(), fluid, settings, (disc,),
+                 forcing=Forcing.constant_pressure_drop(case.pressure_gradient * length), coupling_scheme=case.scheme,
+                 name="accelerated disc")
+
+
+def first_step(case: AcceleratedDiscCase) -> ImpulsiveResponse:
+    """Run one coupled step from rest and return the :class:`ImpulsiveResponse`."""
+    scene = build(case)
+    simulation = CoupledSimulation(scene)
+    report = simulation.advance()
+    grid, particles, fluid = scene.grid, simulation.particles, scene.fluid
+    d = case.diameter
+    coverage = simulation.workspace.coverage
     entries = coverage.particle_entries(0)
     uncovered = np.ones(grid.shape, dtype=bool)
     uncovered[coverage.cell_index[entries, 0], coverage.cell_index[entries, 1]] = False
-    a = float(grid.interior(state.velocity)[0][uncovered].mean()) / case.time_step
+    a = float(grid.interior(simulation.state.velocity)[0][uncovered].mean()) / case.time_step
     b = float(particles.velocity[0, 0]) / case.time_step
     scale = fluid.density * math.pi * d * d / 4.0 * a
     return ImpulsiveResponse(a, b, b / a, float(report.forces.fluid_force[0, 0]) / scale,

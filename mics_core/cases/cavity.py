@@ -15,14 +15,18 @@ from ..state import FlowState
 
 
 def cavity(n: int = 32, lid_velocity: float = 1.0, side: float = 1.0, reynolds: float = 100.0, density: float = 1000.0,
-           courant: float = 0.3, diffusion_number: float = 0.15, time_step: float | None = None,
+           courant: float = 0.3, diffusion_number: float = 0.1, time_step: float | None = None,
            pressure: PressureSettings | None = None) -> FluidCase:
     """Build an ``n × n`` lid-driven cavity.
 
     Parameters
     ----------
     lid_velocity : U [m/s]. side : L [m]. reynolds : U L/ν. density : ρ [kg/m³].
-    time_step : default min(courant·Δx/U, diffusion_number·Δx²/ν) [s].
+    time_step : default min(courant·Δx/U, diffusion_number·Δx²/ν) [s]. The explicit viscous term and the QSI
+        advection limit each other (docs/method.md §3, "Viscous stability"; the scan in
+        :mod:`mics_core.cases.fixed_cylinder`): at a
+        local Courant number of 0.3 the largest stable diffusion number is ≈ 0.12, so the default is 0.1. (With
+        0.15, ``cavity(64)`` blew up at step 196, measured.)
     pressure : default D₀ = 1e-8 U/Δx.
     """
     grid = Grid(n, n, side, side)

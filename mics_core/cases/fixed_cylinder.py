@@ -71,12 +71,12 @@ from typing import Callable
 import numpy as np
 
 from ..boundary import BoundaryConditions, InletProfile, Side
-from ..contacts import ContactState
-from ..coupling import advection_splitting_for, CouplingScheme, CoupledWorkspace, coupled_step, place_particles
+from ..coupled_simulation import CoupledSimulation, Recorder
+from ..coupling import advection_splitting_for, CouplingScheme
 from ..grid import GHOST, Grid
-from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
+from ..parameters import FluidProperties, PressureSettings, SolverSettings
 from ..particles import rigid_momentum_exchange
-from ..simulation import check_initial, check_step
+from ..scene import GivenFlow, Scene, discs_from
 from ..state import FlowState, ParticleSet
 
 
@@ -321,6 +321,12 @@ class FixedCylinderSetup:
     settings: SolverSettings
     fluid: FluidProperties
 
+    def scene(self) -> Scene:
+        """The :class:`~mics_core.scene.Scene` of this set-up (the prepared inflow as its initial flow)."""
+        return Scene(self.grid, self.boundaries, self.fluid, self.settings, discs_from(self.particles),
+                     initial_flow=GivenFlow(self.state), coupling_scheme=self.case.coupling_scheme,
+                     name=f"fixed cylinder Re = {self.case.reynolds:g}")
+
 
 def build(case: FixedCylinderCase) -> FixedCylinderSetup:
     """Grid, boundaries, uniform-flow state and the fixed cylinder for ``case`` (not yet imposed)."""
@@ -442,42 +448,31 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
         not converge.
     """
     setup = build(case)
-    grid, bcs, state, particles = setup.grid, setup.boundaries, setup.state, setup.particles
-    settings, fluid = setup.settings, setup.fluid
-    ws = CoupledWorkspace(grid, bcs, particles)
-    place_particles(state, particles, fluid, ws)
-    context = f"fixed cylinder Re = {case.reynolds:g}"
-    check_initial(state, grid, settings, context)
-    contacts = ContactState.empty()
-    contact_parameters = ContactParameters()
-    dt = settings.time_step
+    simulation = CoupledSimulation(setup.scene())
+    grid, state, particles, fluid = setup.grid, simulation.state, simulation.particles, setup.fluid
+    dt = setup.settings.time_step
     steps = case.steps()
     U, d = case.velocity, case.diameter
     scale = 2.0 / (fluid.density * U * U * d)
-    drag = np.empty(steps)
-    lift = np.empty(steps)
-    drag_mx = np.empty(steps)
-    drag_15 = np.full(steps, math.nan)
-    lift_mx = np.empty(steps)
-    tn = np.empty(steps)
-    max_outer = 0
-    start = _time.perf_counter()
-    for n in range(steps):
-        report = coupled_step(state, particles, contacts, grid, bcs, fluid, settings, contact_parameters, ws,
-                              scheme=case.coupling_scheme)
-        fr = report.fluid
-        check_step(fr, settings, context)
-        max_outer = max(max_outer, fr.outer_iterations)
-        f = report.forces.fluid_force[0]
-        drag[n], lift[n] = scale * f[0], scale * f[1]
-        fm = report.momentum_exchange_force[0]
-        drag_mx[n], lift_mx[n] = scale * fm[0], scale * fm[1]
-        if report.equation_15_force.size:
-            drag_15[n] = scale * report.equation_15_force[0, 0]
-        tn[n] = state.time / case.convective_time
+
+    def row(sim, report):
+        f, fm = report.forces.fluid_force[0], report.momentum_exchange_force[0]
+        drag = scale * f[0]
         if progress is not None:
-            progress(n + 1, steps, drag[n])
+            progress(sim.state.step, steps, drag)
+        return {"drag": drag, "lift": scale * f[1], "drag_mx": scale * fm[0], "lift_mx": scale * fm[1],
+                "drag_15": scale * report.equation_15_force[0, 0] if report.equation_15_force.size else math.nan,
+                "time": sim.state.time / case.convective_time, "outer": report.fluid.outer_iterations}
+
+    recorder = Recorder(row)
+    simulation.add_observer(recorder)
+    start = _time.perf_counter()
+    simulation.run(steps=steps)
     wall = _time.perf_counter() - start
+    rows = recorder.as_arrays()
+    tn, drag, lift, drag_15 = rows["time"], rows["drag"], rows["lift"], rows["drag_15"]
+    drag_mx, lift_mx = rows["drag_mx"], rows["lift_mx"]
+    max_outer = int(rows["outer"].max())
     window = tn >= tn[-1] - case.averaging_window - 1e-9
     w_drag, w_lift = drag[window], lift[window]
     half = w_drag.size // 2

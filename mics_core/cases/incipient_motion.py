@@ -22,13 +22,15 @@ from typing import Callable
 
 import numpy as np
 
-from .. import diagnostics as _diag
+from . import incipient_diagnostics as _diag
 from ..boundary import BoundaryConditions, Side
-from ..contacts import ContactState
-from ..coupling import advection_splitting_for, CoupledStepReport, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
+from ..coupled_simulation import CoupledSimulation, Recorder, SnapshotRecorder
+from ..coupling import advection_splitting_for, CoupledStepReport, CouplingScheme
+from ..forcing import Forcing
 from ..grid import Grid
 from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
-from ..simulation import SimulationDiverged, check_initial, check_step
+from ..scene import Scene, discs_from
+from ..simulation import SimulationDiverged
 from ..state import FlowState, ParticleSet
 
 
@@ -317,7 +319,7 @@ class IncipientMotionResult:
         :data:`TIME_SERIES_UNITS`.
     events : {t_D, t_D_star, t_D_torque, t_C1, t_C2} [s] after the forcing starts (NaN if not
         reached); t_D_torque is the upward zero crossing of D_m = D − 2 m_f/d.
-    statistics : γ statistics and the onset state (:class:`mics_core.diagnostics.OnsetStatistics`).
+    statistics : γ statistics and the onset state (:class:`mics_core.cases.incipient_diagnostics.OnsetStatistics`).
     output_path : the HDF5 file written (None if no output was asked for).
     state, particles : the final flow state and particles, for inspection.
     """
@@ -346,6 +348,13 @@ def solver_settings(case: IncipientMotionCase, setup: IncipientMotionSetup) -> S
     """The fluid-step settings of the case."""
     return SolverSettings(time_step=setup.time_step, pressure=case.pressure, gravity_placement=case.gravity_placement,
                           advection_splitting=advection_splitting_for(case.coupling_scheme))
+
+
+def scene(case: IncipientMotionCase, setup: IncipientMotionSetup | None = None) -> Scene:
+    """The :class:`~mics_core.scene.Scene` of the settling phase: still water, the bed discs fixed, the grain free."""
+    setup = setup or build(case)
+    return Scene(setup.grid, setup.settling_boundaries, setup.fluid, solver_settings(case, setup),
+                 discs_from(setup.particles), contact=case.contact, coupling_scheme=case.coupling_scheme)
 
 
 def _snapshot_fields(state: FlowState, setup: IncipientMotionSetup, coverage) -> dict:
@@ -378,7 +387,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     ``rolling_criterion_with_torque`` D_m = D − 2 m_f/d adds the fluid torque m_f of eq. (14), which
     a shear flow exerts in the rolling direction (a disc can roll with D < 0 but D_m > 0). The bed
     shear stress is the domain momentum budget
-    τ_b = (ΔP H − dP_x/dt)/L (:func:`mics_core.diagnostics.bed_shear_stress_momentum_budget`).
+    τ_b = (ΔP H − dP_x/dt)/L (:func:`mics_core.cases.incipient_diagnostics.bed_shear_stress_momentum_budget`).
 
     Every step is guarded (Courant number, finite values, pressure convergence): a violation raises a
     :class:`~mics_core.simulation.SimulationDiverged` naming the phase, step, time, value and limit.
@@ -386,59 +395,48 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     ``snapshot_interval`` > 0).
     """
     setup = build(case)
-    grid, fluid = setup.grid, setup.fluid
+    grid = setup.grid
     settings = solver_settings(case, setup)
     dt = settings.time_step
     m, up, down = setup.mobile_index, setup.upstream_index, setup.downstream_index
     bed = setup.particles.fixed.astype(bool)  # the bed discs (mask over particles)
     d = case.particle_diameter
-    state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
-    particles = setup.particles.copy()
-    workspace = CoupledWorkspace(grid, setup.settling_boundaries, particles)
-    place_particles(state, particles, fluid, workspace)
-    check_initial(state, grid, settings, "settling")
-    contact_state = ContactState.empty()
-
-    settling_scheme = case.settling.coupling_scheme or case.coupling_scheme
-
-    def advance(boundaries, phase: str) -> CoupledStepReport:
-        scheme = settling_scheme if phase == "settling" else case.coupling_scheme
-        report = coupled_step(state, particles, contact_state, grid, boundaries, fluid, settings, case.contact, workspace,
-                              scheme)
-        check_step(report.fluid, settings, phase)
-        return report
+    simulation = CoupledSimulation(scene(case, setup), phase="settling")
+    state, particles = simulation.state, simulation.particles
+    simulation.coupling_scheme = case.settling.coupling_scheme or case.coupling_scheme
 
     # -- phase 1: settling -------------------------------------------------------------------
     tolerance = case.settling.speed_tolerance * setup.velocity_scale
     hold_steps = max(1, math.ceil(case.settling.hold_time * setup.time_scale / dt))
     max_steps = max(1, math.ceil(case.settling.max_time / dt))
-    quiet = 0
-    report = None
-    for n in range(1, max_steps + 1):
-        report = advance(setup.settling_boundaries, "settling")
-        speed = float(np.hypot(*particles.velocity[m]))
-        quiet = quiet + 1 if speed < tolerance else 0
-        if progress is not None:
-            progress("settling", n, max_steps)
-        if quiet >= hold_steps:
-            break
-    else:
+    quiet = [0]
+
+    def settled(sim, report) -> bool:
+        quiet[0] = quiet[0] + 1 if float(np.hypot(*sim.particles.velocity[m])) < tolerance else 0
+        return quiet[0] >= hold_steps
+
+    outcome = simulation.run(steps=max_steps, stop=settled, progress=progress, phase="settling")
+    speed = float(np.hypot(*particles.velocity[m]))
+    if not outcome.stopped_by_rule:
         raise SettlingFailed(
             f"settling: the mobile disc's speed {speed:.3g} m/s is still above {tolerance:.3g} m/s "
             f"({case.settling.speed_tolerance:g} √(g d)) after {max_steps} steps, t = {state.time:.4g} s "
             f"(settling.max_time = {case.settling.max_time:g} s)"
         )
-    settling = SettlingReport(n, state.time, speed, (float(particles.position[m, 0]), float(particles.position[m, 1])))
+    report = outcome.report
+    settling = SettlingReport(outcome.steps, state.time, speed,
+                              (float(particles.position[m, 0]), float(particles.position[m, 1])))
 
     # -- phase 2: forcing --------------------------------------------------------------------
-    state.time, state.step = 0.0, 0
+    simulation.restart_clock()
+    simulation.forcing = Forcing.constant_pressure_drop(setup.pressure_drop)
+    simulation.coupling_scheme = case.coupling_scheme
     period = grid.length_x
     pivot = particles.position[down].copy()
     alpha0 = float(_diag.pivot_angle(particles.position[m], pivot, period))
     weight = setup.submerged_weight
-    rows = {name: [] for name in TIME_SERIES_UNITS}
 
-    def record(report: CoupledStepReport) -> None:
+    def row(sim, report: CoupledStepReport) -> dict:
         drag, lift = (float(v) for v in report.forces.fluid_force[m])
         torque = float(report.forces.fluid_torque[m])
         centre = particles.position[m]
@@ -466,8 +464,20 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
             "pressure_inner_iterations": fluid_report.inner_iterations,
             "max_divergence": fluid_report.max_divergence, "max_courant": fluid_report.max_courant,
         }
-        for name, value in values.items():
-            rows[name].append(float(value))
+        return values
+
+    recorder = Recorder(row)
+    threshold = math.radians(case.onset.rotation_threshold)
+    onset_seen, stop_at = [False], [None]
+
+    def released(sim, report) -> bool:
+        """Online stopping rule (the events themselves are detected afterwards from the series)."""
+        rows, n = recorder.rows, sim.state.step
+        if not onset_seen[0] and rows["rotation_about_pivot"][-1] > threshold and rows["support_force_upstream"][-1] <= 0.0:
+            onset_seen[0] = True
+        if onset_seen[0] and stop_at[0] is None and rows["support_force_bed"][-1] <= 0.0:
+            stop_at[0] = n + case.onset.release_margin_steps
+        return stop_at[0] is not None and n >= stop_at[0]
 
     snapshot_writer = None
     if output_path is not None:
@@ -476,27 +486,18 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
         output_path = Path(output_path)
         output_path.parent.mkdir(parents=True, exist_ok=True)
         snapshot_writer = RunWriter(output_path, case, grid=grid if case.snapshot_interval > 0 else None,
-                                    units=TIME_SERIES_UNITS, particle_diameters=particles.diameter)
+                                    units=TIME_SERIES_UNITS, particle_diameters=particles.diameter,
+                                    time_unit=setup.time_scale, event_names=EVENT_NAMES)
     try:
-        record(report)
+        recorder.record(simulation, report)
+        simulation.add_observer(recorder)
         if snapshot_writer is not None and case.snapshot_interval > 0:
-            snapshot_writer.append_snapshot(state.time, 0, _snapshot_fields(state, setup, workspace.coverage), particles.position)
-        threshold = math.radians(case.onset.rotation_threshold)
-        onset_seen, stop_at = False, None
-        for n in range(1, case.forcing_steps + 1):
-            report = advance(setup.forcing_boundaries, "forcing")
-            record(report)
-            if snapshot_writer is not None and case.snapshot_interval > 0 and n % case.snapshot_interval == 0:
-                snapshot_writer.append_snapshot(state.time, n, _snapshot_fields(state, setup, workspace.coverage), particles.position)
-            if progress is not None:
-                progress("forcing", n, case.forcing_steps)
-            # online stopping rule (the events themselves are detected afterwards from the series)
-            if not onset_seen and rows["rotation_about_pivot"][-1] > threshold and rows["support_force_upstream"][-1] <= 0.0:
-                onset_seen = True
-            if onset_seen and stop_at is None and rows["support_force_bed"][-1] <= 0.0:
-                stop_at = n + case.onset.release_margin_steps
-            if stop_at is not None and n >= stop_at:
-                break
+            snapshots = SnapshotRecorder(snapshot_writer, case.snapshot_interval,
+                                         lambda sim: _snapshot_fields(sim.state, setup, sim.workspace.coverage))
+            snapshots.take(simulation)
+            simulation.add_observer(snapshots)
+        simulation.run(steps=case.forcing_steps, stop=released, progress=progress, phase="forcing")
+        rows = recorder.rows
         series = _finish_series(rows, case, setup)
         events = _diag.detect_events(series, case.onset)
         statistics = _diag.onset_statistics(series, events, setup.time_scale).as_dict()

@@ -19,12 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..boundary import BoundaryConditions, Side
-from ..contacts import ContactState
-from ..coupling import CoupledWorkspace, CouplingScheme, advection_splitting_for, coupled_step, place_particles
+from ..coupled_simulation import CoupledSimulation, Recorder
+from ..coupling import CouplingScheme, advection_splitting_for
 from ..grid import Grid
-from ..parameters import ContactParameters, FluidProperties, PressureSettings, SolverSettings
-from ..simulation import check_initial, check_step
-from ..state import FlowState, ParticleSet
+from ..parameters import FluidProperties, PressureSettings, SolverSettings
+from ..scene import Disc, Scene
 
 PUBLISHED_MAXIMUM_REYNOLDS = 17.3
 """Re_max = d max|v|/ν of the benchmark, ≈ 17.3 (Glowinski et al. 2001; Wan & Turek 2006) [1]."""
@@ -93,61 +92,52 @@ class SettlingDiscResult:
     wall_time: float
 
 
-def build(case: SettlingDiscCase):
-    """Grid, boundaries, state, particle and settings of ``case``."""
+def build(case: SettlingDiscCase) -> Scene:
+    """The :class:`~mics_core.scene.Scene` of ``case``: the closed no-slip box and the one free disc."""
     h = case.spacing
     nx, ny = case.width / h, case.height / h
     if not (math.isclose(nx, round(nx), abs_tol=1e-9) and math.isclose(ny, round(ny), abs_tol=1e-9)):
         raise ValueError(f"the box {case.width} × {case.height} m is not a whole number of cells of {h} m")
     grid = Grid(round(nx), round(ny), case.width, case.height)
     walls = BoundaryConditions(Side.no_slip(), Side.no_slip(), Side.no_slip(), Side.no_slip())
-    fluid = case.fluid
-    state = FlowState.at_rest(grid, fluid.density, fluid.dynamic_viscosity)
     centre = (case.release[0] + case.start_offset[0] * h, case.release[1] + case.start_offset[1] * h)
-    particles = ParticleSet.from_discs([centre], case.diameter, case.particle_density)
-    velocity_scale = math.sqrt(abs(fluid.gravity[1]) * case.diameter)
+    velocity_scale = math.sqrt(abs(case.fluid.gravity[1]) * case.diameter)
     settings = SolverSettings(time_step=case.resolved_time_step(),
                               pressure=PressureSettings(divergence_tolerance=1e-6 * velocity_scale / h),
                               advection_splitting=advection_splitting_for(case.coupling_scheme))
-    return grid, walls, state, particles, settings, fluid
+    return Scene(grid, walls, case.fluid, settings, (Disc(centre, case.diameter, case.particle_density),),
+                 coupling_scheme=case.coupling_scheme, name=f"settling disc, {case.cells_per_diameter} cells per d")
 
 
 def run(case: SettlingDiscCase) -> SettlingDiscResult:
     """Run ``case`` (guards as every run loop: viscous bound, Courant, finite values, C-HSMAC convergence)."""
     import time as _time
 
-    grid, walls, state, particles, settings, fluid = build(case)
-    ws = CoupledWorkspace(grid, walls, particles)
-    place_particles(state, particles, fluid, ws)
-    context = f"settling disc, {case.cells_per_diameter} cells per d"
-    check_initial(state, grid, settings, context)
-    contacts = ContactState.empty()
-    parameters = ContactParameters()
-    steps = max(1, math.ceil(case.duration / settings.time_step - 1e-9))
-    time = np.empty(steps)
-    velocity = np.empty((steps, 2))
-    position = np.empty((steps, 2))
-    spin = np.empty(steps)
-    iterations = 0
-    x0 = particles.position[0].copy()
+    scene = build(case)
+    simulation = CoupledSimulation(scene)
+    recorder = Recorder(lambda sim, report: {
+        "time": sim.state.time, "velocity_x": sim.particles.velocity[0, 0], "velocity_y": sim.particles.velocity[0, 1],
+        "position_x": sim.particles.position[0, 0], "position_y": sim.particles.position[0, 1],
+        "angular_velocity": sim.particles.angular_velocity[0],
+        "iterations": report.constraint.iterations if report.constraint is not None else 1})
+    simulation.add_observer(recorder)
+    steps = max(1, math.ceil(case.duration / scene.settings.time_step - 1e-9))
+    x0 = simulation.particles.position[0, 0]
     start = _time.perf_counter()
-    for n in range(steps):
-        report = coupled_step(state, particles, contacts, grid, walls, fluid, settings, parameters, ws,
-                              scheme=case.coupling_scheme)
-        check_step(report.fluid, settings, context)
-        iterations += report.constraint.iterations if report.constraint is not None else 1
-        time[n] = state.time
-        velocity[n] = particles.velocity[0]
-        position[n] = particles.position[0]
-        spin[n] = particles.angular_velocity[0]
+    simulation.run(steps=steps)
     wall = _time.perf_counter() - start
+    rows = recorder.as_arrays()
+    time = rows["time"]
+    velocity = np.column_stack([rows["velocity_x"], rows["velocity_y"]])
+    position = np.column_stack([rows["position_x"], rows["position_y"]])
+    spin = rows["angular_velocity"]
     speed = np.hypot(velocity[:, 0], velocity[:, 1])
-    reynolds = case.diameter * speed / fluid.kinematic_viscosity
+    reynolds = case.diameter * speed / case.fluid.kinematic_viscosity
     k = int(np.argmax(reynolds))
     moving = speed > 0.1 * speed.max()
     return SettlingDiscResult(
         case=case, time=time, velocity=velocity, position=position, angular_velocity=spin, reynolds=reynolds,
         maximum_reynolds=float(reynolds[k]), time_of_maximum=float(time[k]),
-        lateral_drift=float(np.abs(position[:, 0] - x0[0]).max() / case.diameter),
+        lateral_drift=float(np.abs(position[:, 0] - x0).max() / case.diameter),
         maximum_spin=float(np.max(np.abs(spin[moving]) * case.diameter / speed[moving])) if moving.any() else math.nan,
-        iterations=iterations / steps, steps=steps, cells=grid.cells, wall_time=wall)
+        iterations=float(rows["iterations"].mean()), steps=steps, cells=scene.grid.cells, wall_time=wall)

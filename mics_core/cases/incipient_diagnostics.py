@@ -63,7 +63,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .grid import GHOST, Grid
+from ..grid import GHOST, Grid
 
 __all__ = [
     "submerged_weight",
