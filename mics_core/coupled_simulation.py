@@ -129,6 +129,14 @@ class CoupledSimulation:
         """Set t = 0 and the step counter to 0 (a new phase measured from its start, e.g. the forcing)."""
         self.state.time, self.state.step = 0.0, 0
 
+    def hold(self, indices) -> None:
+        """Hold the discs ``indices`` where they are (v = ω = 0, fixed) until :meth:`release_held`."""
+        indices = np.atleast_1d(np.asarray(indices, dtype=int))
+        self.particles.fixed[indices] = True
+        self.particles.velocity[indices] = 0.0
+        self.particles.angular_velocity[indices] = 0.0
+        self._held[indices] = True
+
     def release_held(self) -> None:
         """Make the HELD discs free now (records the event ``"release"``)."""
         if self._held.any():

@@ -26,11 +26,12 @@ from . import incipient_diagnostics as _diag
 from ..boundary import BoundaryConditions, Side
 from ..coupled_simulation import CoupledSimulation, Recorder, SnapshotRecorder
 from ..coupling import advection_splitting_for, CoupledStepReport, CouplingScheme
-from ..forcing import Forcing
+from ..forcing import Forcing, Ramp, Sinusoid
 from ..grid import Grid
 from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
 from ..scene import Scene, discs_from
 from ..simulation import SimulationDiverged
+from ..steadiness import SteadinessCheck, SteadinessCriterion, check_steadiness
 from ..state import FlowState, ParticleSet
 
 
@@ -74,6 +75,57 @@ class OnsetRule:
     release_margin_steps: int = 100
 
 
+class ForcingProtocol(Enum):
+    """How the pressure drop is applied after settling (docs/method.md §8d)."""
+
+    IMPULSIVE = "impulsive"  # ΔP = r ρ_s g d switched on at t = 0 (the paper's)
+    RAMP = "ramp"  # ΔP rising linearly from 0 at a given rate, capped at r ρ_s g d
+    HOLD_RELEASE = "hold_release"  # grain held while the flow becomes steady at r ρ_s g d, then released
+    OSCILLATORY = "oscillatory"  # ΔP = ρ_s g d [r + a sin(2π t/T)]
+
+
+@dataclass(frozen=True)
+class ForcingSettings:
+    """The forcing protocol and its parameters (dimensionless unless stated; time in √(d/g)).
+
+    protocol : :class:`ForcingProtocol` (default ``IMPULSIVE``, the paper's).
+    ramp_rate : RAMP: dr/dt of the ratio r = ΔP/(ρ_s g d) per √(d/g) [1]; the ramp stops at the case's
+        ``pressure_drop_ratio``.
+    oscillation_amplitude : OSCILLATORY: a, in units of ρ_s g d [1]; the mean is the case's ratio.
+    oscillation_period : OSCILLATORY: T [√(d/g)].
+    release_window : HOLD_RELEASE: W, how long the released grain is watched [√(d/g)].
+    steadiness_window : HOLD_RELEASE: the trailing window of the steadiness test [√(d/g)].
+    stress_tolerance, flux_tolerance : HOLD_RELEASE: tolerances of the steadiness test [1]
+        (:mod:`mics_core.steadiness`).
+    max_hold_time : HOLD_RELEASE: give up (``SteadinessNotReached``) after holding this long [√(d/g)].
+    check_interval : HOLD_RELEASE: test steadiness every this many steps.
+    """
+
+    protocol: ForcingProtocol = ForcingProtocol.IMPULSIVE
+    ramp_rate: float = 0.01
+    oscillation_amplitude: float = 0.0
+    oscillation_period: float = 10.0
+    release_window: float = 10.0
+    steadiness_window: float = 5.0
+    stress_tolerance: float = 0.01
+    flux_tolerance: float = 0.01
+    max_hold_time: float = 200.0
+    check_interval: int = 50
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "protocol", ForcingProtocol(self.protocol))
+        positive = ("oscillation_period", "release_window", "steadiness_window", "stress_tolerance",
+                    "flux_tolerance", "max_hold_time")
+        for name in positive:
+            value = getattr(self, name)
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ValueError(f"forcing.{name} must be positive and finite, got {value}")
+        if self.protocol is ForcingProtocol.RAMP and not (self.ramp_rate > 0.0 and math.isfinite(self.ramp_rate)):
+            raise ValueError(f"forcing.ramp_rate must be positive and finite, got {self.ramp_rate}")
+        if self.check_interval < 1:
+            raise ValueError(f"forcing.check_interval must be ≥ 1 step, got {self.check_interval}")
+
+
 @dataclass(frozen=True)
 class IncipientMotionCase:
     """Definition of one incipient-motion run. SI units unless stated.
@@ -95,6 +147,9 @@ class IncipientMotionCase:
     gravity_placement : docs/method.md §2 choice. reference_velocity : docs/method.md §8 choice.
     coupling_scheme : the constrained coupling (default), the paper's order (``PAPER``) or the rigid
         predictor (:class:`mics_core.coupling.CouplingScheme`, docs/method.md §8b).
+    viscous_number : when ``time_step`` is None, Δt is also at most κ Δx²/ν with κ = viscous_number
+        (default 1/12; small grains and viscous fluids are viscosity-limited) [1].
+    forcing : the forcing protocol (:class:`ForcingSettings`; default the paper's impulsive start).
     contact, pressure, settling, onset : nested settings.
     snapshot_interval : write field snapshots every this many forcing steps (0 = none).
     """
@@ -114,6 +169,7 @@ class IncipientMotionCase:
     pressure_drop_ratio: float = 1.02
     time_step: float | None = 2.0e-4
     courant_number: float = 0.08
+    viscous_number: float = 1.0 / 12.0
     forcing_steps: int = 2000
     gravity_placement: GravityPlacement = GravityPlacement.PARTICLE_EQUATION
     reference_velocity: ReferenceVelocity = ReferenceVelocity.CENTRE_HEIGHT
@@ -122,6 +178,7 @@ class IncipientMotionCase:
     pressure: PressureSettings = field(default_factory=PressureSettings)
     settling: SettlingSettings = field(default_factory=SettlingSettings)
     onset: OnsetRule = field(default_factory=OnsetRule)
+    forcing: ForcingSettings = field(default_factory=ForcingSettings)
     snapshot_interval: int = 0
 
 
@@ -130,6 +187,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "step": "1",
     "time": "s",
     "time_normalised": "1 (t/sqrt(d/g))",
+    "pressure_drop": "Pa",  # ΔP(t) of the forcing schedule at the row's time (constant for impulsive and hold_release)
     "drag": "N/m",  # F_D = f_x of the coupling's force (constrained: docs/method.md §8b; paper: eq. 15)
     "lift": "N/m",  # F_L = f_y
     "drag_equation_15": "N/m",  # x-component of the paper's eq. (15) from the same step
@@ -219,14 +277,19 @@ def pressure_drop(case: IncipientMotionCase) -> float:
 
 
 def time_step(case: IncipientMotionCase) -> float:
-    """Δt [s]: ``case.time_step`` if set, else ``courant_number`` · Δx / U_P with the pressure-drop
-    velocity U_P = √(ΔP/ρ_f). (The paper's Δt = 2e-4 s at 8 cells per diameter is a Courant number
+    """Δt [s]: ``case.time_step`` if set, else min(``courant_number`` · Δx / U_P, ``viscous_number`` · Δx²/ν) with
+    the pressure-drop velocity U_P = √(ΔP_max/ρ_f), ΔP_max the largest pressure drop of the protocol. (The paper's Δt = 2e-4 s at 8 cells per diameter is a Courant number
     of 0.08 on U_P = 0.5 m/s.)"""
     if case.time_step is not None:
         return case.time_step
     dx = case.particle_diameter / case.cells_per_diameter
-    velocity = math.sqrt(max(pressure_drop(case), 1e-300) / case.fluid_density)
-    return case.courant_number * dx / velocity
+    ratio = case.pressure_drop_ratio
+    if case.forcing.protocol is ForcingProtocol.OSCILLATORY:
+        ratio += abs(case.forcing.oscillation_amplitude)
+    particle_density = case.specific_gravity * case.fluid_density
+    drop = ratio * particle_density * case.gravity * case.particle_diameter
+    velocity = math.sqrt(max(drop, 1e-300) / case.fluid_density)
+    return min(case.courant_number * dx / velocity, case.viscous_number * dx * dx / case.kinematic_viscosity)
 
 
 def build(case: IncipientMotionCase) -> IncipientMotionSetup:
@@ -299,6 +362,28 @@ class SettlingFailed(SimulationDiverged):
     """The mobile disc did not come to rest within ``settling.max_time``."""
 
 
+class SteadinessNotReached(SimulationDiverged):
+    """HOLD_RELEASE: the flow around the held grain did not become steady within ``forcing.max_hold_time``."""
+
+
+@dataclass(frozen=True)
+class HoldReport:
+    """HOLD_RELEASE: the hold phase (docs/method.md §8d).
+
+    steps, time [s] : how long the grain was held. stress_imbalance, flux_drift : the steadiness test's measured
+    ratios when it passed [1]. bed_shear_stress : the steady bed stress ΔP H/L [Pa]; shields : θ = τ/((ρ_s − ρ_f) g d)
+    [1]. bed_shear_stress_budget : the momentum-budget stress averaged over the steadiness window [Pa].
+    """
+
+    steps: int
+    time: float
+    stress_imbalance: float
+    flux_drift: float
+    bed_shear_stress: float
+    shields: float
+    bed_shear_stress_budget: float
+
+
 @dataclass(frozen=True)
 class SettlingReport:
     """Phase 1 outcome: steps and time taken [s], final speed [m/s] and final centre [m]."""
@@ -319,7 +404,9 @@ class IncipientMotionResult:
         :data:`TIME_SERIES_UNITS`.
     events : {t_D, t_D_star, t_D_torque, t_C1, t_C2} [s] after the forcing starts (NaN if not
         reached); t_D_torque is the upward zero crossing of D_m = D − 2 m_f/d.
-    statistics : γ statistics and the onset state (:class:`mics_core.cases.incipient_diagnostics.OnsetStatistics`).
+    statistics : γ statistics and the onset state (:class:`mics_core.cases.incipient_diagnostics.OnsetStatistics`),
+        plus the protocol's quantities (:data:`PROTOCOL_STATISTICS`).
+    hold : the hold phase (HOLD_RELEASE only).
     output_path : the HDF5 file written (None if no output was asked for).
     state, particles : the final flow state and particles, for inspection.
     """
@@ -333,6 +420,7 @@ class IncipientMotionResult:
     output_path: Path | None
     state: FlowState
     particles: ParticleSet
+    hold: HoldReport | None = None
 
     @property
     def events_normalised(self) -> dict:
@@ -427,10 +515,17 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     settling = SettlingReport(outcome.steps, state.time, speed,
                               (float(particles.position[m, 0]), float(particles.position[m, 1])))
 
-    # -- phase 2: forcing --------------------------------------------------------------------
-    simulation.restart_clock()
-    simulation.forcing = Forcing.constant_pressure_drop(setup.pressure_drop)
+    # -- phase 2 (HOLD_RELEASE only): hold the grain until the flow is steady ---------------------
     simulation.coupling_scheme = case.coupling_scheme
+    hold = None
+    forcing_steps = case.forcing_steps
+    if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE:
+        hold = _hold_until_steady(simulation, case, setup, progress)
+        forcing_steps = max(1, math.ceil(case.forcing.release_window * setup.time_scale / dt - 1e-9))
+
+    # -- phase 3: forcing (after the release for HOLD_RELEASE) --------------------------------
+    simulation.restart_clock()
+    simulation.forcing = forcing_schedule(case, setup)
     period = grid.length_x
     pivot = particles.position[down].copy()
     alpha0 = float(_diag.pivot_angle(particles.position[m], pivot, period))
@@ -445,7 +540,8 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
         contacts = report.contacts.contacts
         fluid_report = report.fluid
         values = {
-            "step": state.step, "time": state.time, "drag": drag, "lift": lift, "fluid_torque": torque,
+            "step": state.step, "time": state.time, "pressure_drop": sim.boundaries_at(state.time).pressure_drop[0],
+            "drag": drag, "lift": lift, "fluid_torque": torque,
             "drag_equation_15": report.equation_15_force[m, 0] if report.equation_15_force.size else math.nan,
             "lift_equation_15": report.equation_15_force[m, 1] if report.equation_15_force.size else math.nan,
             "drag_momentum_exchange": report.momentum_exchange_force[m, 0],
@@ -496,11 +592,12 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
                                          lambda sim: _snapshot_fields(sim.state, setup, sim.workspace.coverage))
             snapshots.take(simulation)
             simulation.add_observer(snapshots)
-        simulation.run(steps=case.forcing_steps, stop=released, progress=progress, phase="forcing")
+        simulation.run(steps=forcing_steps, stop=released, progress=progress, phase="forcing")
         rows = recorder.rows
         series = _finish_series(rows, case, setup)
         events = _diag.detect_events(series, case.onset)
         statistics = _diag.onset_statistics(series, events, setup.time_scale).as_dict()
+        statistics.update(protocol_statistics(case, setup, series, events, hold))
         if snapshot_writer is not None:
             snapshot_writer.write_time_series(series)
             snapshot_writer.write_events(events)
@@ -511,7 +608,97 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
             snapshot_writer.abort()
         raise
     return IncipientMotionResult(case, setup, settling, series, events, statistics,
-                                 output_path, state, particles)
+                                 output_path, state, particles, hold)
+
+
+PROTOCOL_STATISTICS: dict[str, str] = {
+    "ratio_at_onset": "1 (ΔP(t_C1)/(ρ_s g d))",
+    "quasi_steady_shields_at_onset": "1 (ΔP(t_C1) H/(L (ρ_s − ρ_f) g d))",
+    "onset_wave_period": "1 (index of the wave period holding t_C1, oscillatory only)",
+    "hold_time_normalised": "1 (hold duration/sqrt(d/g), hold_release only)",
+    "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), hold_release only)",
+    "hold_stress_imbalance": "1",
+    "hold_flux_drift": "1",
+}
+"""Statistics every run adds for its forcing protocol (NaN where they do not apply)."""
+
+
+def forcing_schedule(case: IncipientMotionCase, setup: IncipientMotionSetup) -> Forcing:
+    """ΔP(t) of the forcing phase, t from the start of forcing (the release for HOLD_RELEASE) [Pa]."""
+    settings = case.forcing
+    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter  # ρ_s g d [Pa]
+    if settings.protocol is ForcingProtocol.RAMP:
+        return Forcing(pressure_drop_x=Ramp(rate=settings.ramp_rate * unit / setup.time_scale, final=setup.pressure_drop))
+    if settings.protocol is ForcingProtocol.OSCILLATORY:
+        return Forcing(pressure_drop_x=Sinusoid(mean=setup.pressure_drop, amplitude=settings.oscillation_amplitude * unit,
+                                                period=settings.oscillation_period * setup.time_scale))
+    return Forcing.constant_pressure_drop(setup.pressure_drop)
+
+
+def quasi_steady_shields(case: IncipientMotionCase, pressure_drop_value) -> float:
+    """θ = ΔP H/(L (ρ_s − ρ_f) g d): the bed stress ΔP H/L of the steady periodic channel in Shields units [1]."""
+    weight_per_area = (case.specific_gravity - 1.0) * case.fluid_density * case.gravity * case.particle_diameter
+    return pressure_drop_value * case.domain_height / (case.domain_length * weight_per_area)
+
+
+def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, series: dict, events: dict,
+                        hold: HoldReport | None) -> dict:
+    """The :data:`PROTOCOL_STATISTICS` of one run."""
+    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter
+    onset = events.get("t_C1", math.nan)
+    drop = float(np.interp(onset, series["time"], series["pressure_drop"])) if math.isfinite(onset) else math.nan
+    period = math.nan
+    if case.forcing.protocol is ForcingProtocol.OSCILLATORY and math.isfinite(onset):
+        period = float(math.floor(onset / (case.forcing.oscillation_period * setup.time_scale)) + 1)
+    return {
+        "ratio_at_onset": drop / unit,
+        "quasi_steady_shields_at_onset": quasi_steady_shields(case, drop),
+        "onset_wave_period": period,
+        "hold_time_normalised": hold.time / setup.time_scale if hold else math.nan,
+        "hold_shields": hold.shields if hold else math.nan,
+        "hold_stress_imbalance": hold.stress_imbalance if hold else math.nan,
+        "hold_flux_drift": hold.flux_drift if hold else math.nan,
+    }
+
+
+def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase, setup: IncipientMotionSetup,
+                       progress: Progress | None) -> HoldReport:
+    """HOLD_RELEASE: hold the mobile grain where it settled, drive the flow at ΔP until it is steady
+    (:mod:`mics_core.steadiness`), then free the grain (docs/method.md §8d). Raises :class:`SteadinessNotReached`."""
+    settings, tau, grid = case.forcing, setup.time_scale, setup.grid
+    dt = simulation.settings.time_step
+    simulation.hold([setup.mobile_index])
+    simulation.restart_clock()
+    simulation.forcing = Forcing.constant_pressure_drop(setup.pressure_drop)
+    criterion = SteadinessCriterion(settings.steadiness_window * tau, settings.stress_tolerance, settings.flux_tolerance)
+    drive = setup.pressure_drop * grid.length_y  # ΔP H [N/m]
+    times = [0.0]
+    momenta = [_diag.domain_momentum_x(simulation.state.velocity, simulation.state.density, grid)]
+    last = [SteadinessCheck(False, math.nan, math.nan)]
+
+    def steady(sim, report) -> bool:
+        times.append(sim.state.time)
+        momenta.append(_diag.domain_momentum_x(sim.state.velocity, sim.state.density, grid))
+        if sim.state.step % settings.check_interval:
+            return False
+        last[0] = check_steadiness(np.asarray(times), np.asarray(momenta), drive, criterion)
+        return last[0].steady
+
+    max_steps = max(1, math.ceil(settings.max_hold_time * tau / dt - 1e-9))
+    outcome = simulation.run(steps=max_steps, stop=steady, progress=progress, phase="holding")
+    check = last[0]
+    if not outcome.stopped_by_rule:
+        raise SteadinessNotReached(
+            f"holding: the flow around the held grain is not steady after {outcome.steps} steps, "
+            f"t = {simulation.state.time:.4g} s = {simulation.state.time / tau:.4g} √(d/g) (forcing.max_hold_time = "
+            f"{settings.max_hold_time:g} √(d/g)): stress imbalance {check.stress_imbalance:.3g} (tolerance "
+            f"{settings.stress_tolerance:g}), flux drift {check.flux_drift:.3g} (tolerance {settings.flux_tolerance:g}) "
+            f"over the last {settings.steadiness_window:g} √(d/g)")
+    simulation.release_held()
+    stress = setup.pressure_drop * grid.length_y / grid.length_x
+    budget = stress * (1.0 - check.stress_imbalance)  # ⟨τ_b⟩_W = (ΔP H − ΔP_x/W)/L, momentum still rising
+    return HoldReport(outcome.steps, simulation.state.time, check.stress_imbalance, check.flux_drift, stress,
+                      quasi_steady_shields(case, setup.pressure_drop), budget)
 
 
 def _finish_series(rows: dict, case: IncipientMotionCase, setup: IncipientMotionSetup) -> dict:
@@ -530,7 +717,7 @@ def _finish_series(rows: dict, case: IncipientMotionCase, setup: IncipientMotion
     series["rolling_criterion_with_torque"] = series["rolling_criterion"] - 2.0 * series["fluid_torque"] / (d * setup.submerged_weight)
     series["time_normalised"] = series["time"] / setup.time_scale
     if series["time"].size >= 2:
-        tau = _diag.bed_shear_stress_momentum_budget(series["time"], series["momentum_x"], setup.pressure_drop,
+        tau = _diag.bed_shear_stress_momentum_budget(series["time"], series["momentum_x"], series["pressure_drop"],
                                                       setup.grid.length_y, setup.grid.length_x)
     else:
         tau = np.full(series["time"].size, np.nan)

@@ -1,0 +1,139 @@
+"""Forcing protocols of the incipient-motion case and the steadiness test (docs/method.md §8d).
+
+Each schedule gives the pressure drop it promises at chosen times; the steadiness criterion fires on synthetic
+series with known behaviour (an exponential approach at the closed-form time, never on a ramp or a drifting
+oscillation); a held grain stays put until the flow is steady and its Shields number is then the exact momentum
+balance; a hold that cannot become steady in time ends with a clear reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mics_core.cases.incipient_motion import (PROTOCOL_STATISTICS, ForcingProtocol, ForcingSettings, IncipientMotionCase,
+                                              SteadinessNotReached, build, forcing_schedule, quasi_steady_shields, run)
+from mics_core.steadiness import SteadinessCriterion, check_steadiness, exponential_pass_time
+
+# a small viscous case (D_gr ≈ 2.5) that becomes steady within a few hundred steps: 4 cells per d, H = 3 d
+TINY = IncipientMotionCase(kinematic_viscosity=1e-3, cells_per_diameter=4, domain_height=3.0, pressure_drop_ratio=0.2,
+                           time_step=None, forcing_steps=200)
+
+
+def _with(protocol: ForcingProtocol, **forcing) -> IncipientMotionCase:
+    return dataclasses.replace(TINY, forcing=ForcingSettings(protocol=protocol, **forcing))
+
+
+# -- schedules ----------------------------------------------------------------------------------------------------
+def test_each_schedule_gives_the_promised_pressure_drop():
+    unit = TINY.specific_gravity * TINY.fluid_density * TINY.gravity * TINY.particle_diameter  # ρ_s g d
+    tau = math.sqrt(TINY.particle_diameter / TINY.gravity)
+    expected = {
+        ForcingProtocol.IMPULSIVE: (dict(), lambda t: 0.2 * unit),
+        ForcingProtocol.HOLD_RELEASE: (dict(), lambda t: 0.2 * unit),
+        ForcingProtocol.RAMP: (dict(ramp_rate=0.05), lambda t: min(0.05 * t / tau, 0.2) * unit),
+        ForcingProtocol.OSCILLATORY: (dict(oscillation_amplitude=0.1, oscillation_period=4.0),
+                                      lambda t: (0.2 + 0.1 * math.sin(2 * math.pi * t / (4.0 * tau))) * unit),
+    }
+    for protocol, (parameters, promised) in expected.items():
+        case = _with(protocol, **parameters)
+        schedule = forcing_schedule(case, build(case))
+        for t in np.array([0.0, 0.5, 1.0, 2.0, 3.7, 5.0]) * tau:
+            drop = schedule.pressure_drop_x(t)
+            assert drop == pytest.approx(promised(t), rel=1e-12, abs=1e-12 * unit), (protocol, t)
+
+
+def test_bad_forcing_settings_are_rejected():
+    with pytest.raises(ValueError, match="ramp_rate"):
+        ForcingSettings(protocol=ForcingProtocol.RAMP, ramp_rate=0.0)
+    with pytest.raises(ValueError, match="release_window"):
+        ForcingSettings(release_window=-1.0)
+    with pytest.raises(ValueError, match="check_interval"):
+        ForcingSettings(check_interval=0)
+
+
+# -- the steadiness criterion on synthetic series -------------------------------------------------------------------
+def _first_pass(time, momentum, drive, criterion, every=10):
+    for n in range(every, time.size, every):
+        if check_steadiness(time[: n + 1], momentum[: n + 1], drive, criterion).steady:
+            return time[n]
+    return None
+
+
+def test_exponential_approach_passes_at_the_closed_form_time():
+    tau, window, tol = 2.0, 2.0, 0.01
+    time = np.linspace(0.0, 40.0, 40001)
+    momentum = 3.0 * (1.0 - np.exp(-time / tau))
+    criterion = SteadinessCriterion(window, stress_tolerance=tol, flux_tolerance=2 * tol)  # the stress test binds
+    passed = _first_pass(time, momentum, 3.0 / tau, criterion)
+    expected = exponential_pass_time(tau, window, tol)
+    assert passed == pytest.approx(expected, abs=0.011)  # within one check interval (10 samples of 1e-3)
+    assert 8.0 < expected < 11.0  # the window-centre slope: roughly where e^{−(t − W/2)/τ} = 0.01
+
+
+def test_criterion_never_fires_on_a_ramp_or_a_drifting_oscillation_but_fires_on_a_steady_one():
+    time = np.linspace(0.0, 40.0, 8001)
+    criterion = SteadinessCriterion(5.0)
+    assert _first_pass(time, 0.5 * time, 1.0, criterion) is None  # still accelerating
+    # drift 5 % of the drive; the oscillation biases the fitted slope by ≲ 12 A/(ω W²) ≈ 0.02
+    drifting = 10.0 + 0.05 * time + 0.2 * np.sin(2 * np.pi * time / 1.3)
+    assert _first_pass(time, drifting, 1.0, criterion) is None
+    steady = 10.0 + 0.5 * np.sin(2 * np.pi * time / 0.5)  # whole periods in each half-window
+    passed = _first_pass(time, steady, 10.0, criterion)
+    assert passed is not None and passed <= 5.1
+    short = check_steadiness(time[:10], steady[:10], 10.0, criterion)
+    assert not short.steady and math.isnan(short.stress_imbalance)
+
+
+# -- hold and release in a real run ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def held_then_released():
+    case = _with(ForcingProtocol.HOLD_RELEASE, stress_tolerance=0.05, flux_tolerance=0.05, release_window=3.0,
+                 steadiness_window=3.0, check_interval=20)
+    return case, run(case)
+
+
+def test_hold_release_holds_until_steady_and_knows_its_shields_number(held_then_released):
+    case, result = held_then_released
+    hold = result.hold
+    assert hold is not None and hold.steps > 0 and hold.steps % 20 == 0
+    assert hold.stress_imbalance <= 0.05 and hold.flux_drift <= 0.05
+    setup = result.setup
+    exact = setup.pressure_drop * setup.grid.length_y / setup.grid.length_x  # ΔP H/L
+    assert hold.bed_shear_stress == pytest.approx(exact, rel=1e-12)
+    weight = (case.specific_gravity - 1) * case.fluid_density * case.gravity * case.particle_diameter
+    assert hold.shields == pytest.approx(exact / weight, rel=1e-12) == quasi_steady_shields(case, setup.pressure_drop)
+    series = result.time_series
+    assert series["time"][0] == 0.0  # the clock restarts at the release
+    assert series["velocity_x"][0] == 0.0 and series["velocity_y"][0] == 0.0  # still held in row 0
+    assert np.all(series["pressure_drop"] == setup.pressure_drop)
+    window_steps = math.ceil(3.0 * setup.time_scale / setup.time_step - 1e-9)
+    assert series["time"].size <= window_steps + 1
+    assert result.statistics["hold_shields"] == hold.shields
+    assert set(PROTOCOL_STATISTICS) <= set(result.statistics)
+
+
+def test_a_hold_that_cannot_become_steady_says_so():
+    case = _with(ForcingProtocol.HOLD_RELEASE, max_hold_time=0.5, steadiness_window=0.25)
+    with pytest.raises(SteadinessNotReached, match=r"holding: the flow around the held grain is not steady after .* "
+                                                    r"stress imbalance .* \(tolerance 0.01\)"):
+        run(case)
+
+
+def test_ramp_and_oscillatory_series_carry_their_pressure_drop():
+    tau = math.sqrt(TINY.particle_diameter / TINY.gravity)
+    unit = TINY.specific_gravity * TINY.fluid_density * TINY.gravity * TINY.particle_diameter
+    ramp = run(dataclasses.replace(_with(ForcingProtocol.RAMP, ramp_rate=0.1), forcing_steps=60))
+    t = ramp.time_series["time"]
+    np.testing.assert_allclose(ramp.time_series["pressure_drop"], np.minimum(0.1 * t / tau, 0.2) * unit, rtol=1e-12)
+    wave = run(dataclasses.replace(_with(ForcingProtocol.OSCILLATORY, oscillation_amplitude=0.1,
+                                         oscillation_period=1.0), forcing_steps=60))
+    t = wave.time_series["time"]
+    np.testing.assert_allclose(wave.time_series["pressure_drop"],
+                               (0.2 + 0.1 * np.sin(2 * np.pi * t / tau)) * unit, rtol=1e-12)
+    # the momentum budget uses ΔP(t): from rest the early bed stress is far below the ramp's ΔP H/L
+    tau_b = ramp.time_series["bed_shear_stress"]
+    assert np.isfinite(tau_b).all()
