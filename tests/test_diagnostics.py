@@ -335,3 +335,27 @@ def test_onset_statistics_hand_computed():
     # γ undefined at t_D when a bracketing sample is NaN; no C1 → whole series, NaN onset state
     s = dg.onset_statistics(series, {"t_D": 1.5, "t_D_star": np.nan, "t_C1": np.nan})
     assert np.isnan(s.gamma_at_t_D) and s.gamma_samples == 8 and np.isnan(s.onset_shields)
+
+
+def test_static_pivot_shields_balances_the_equilibrium_drag_on_the_laminar_profile():
+    """At the returned θ the laminar channel profile gives D* = F_D* cos α − F_G sin α = 0 at the grain centre
+    (recomputed here from the dimensional quantities, for two grains with the same D_gr), and θ depends on D_gr only."""
+    import math
+
+    for diameter, specific_gravity, nu in ((0.01, 2.5, 1e-3), (0.002, 1.8, 1.6e-4)):
+        g, rho = 9.8, 1000.0
+        size = float(dg.dimensionless_grain_size(diameter, specific_gravity, nu, g))
+        theta = dg.static_pivot_shields(size)
+        tau = theta * (specific_gravity - 1.0) * rho * g * diameter  # = G H
+        height = 5.0 * diameter
+        gradient = tau / height
+        eta = (0.5 + math.sqrt(1.0 - 0.25) - 1.0) * diameter  # centre above the crest, K = d
+        h = height - diameter
+        u = gradient / (rho * nu) * (h * eta - 0.5 * eta**2)
+        drag = float(dg.equilibrium_drag(u, diameter, rho, nu))
+        weight = (specific_gravity - 1.0) * rho * g * math.pi * diameter**2 / 4.0
+        alpha = math.asin(0.5)
+        assert drag * math.cos(alpha) - weight * math.sin(alpha) == pytest.approx(0.0, abs=1e-9 * weight)
+    sizes = np.array([1.0, 3.0, 10.0, 30.0])
+    values = dg.static_pivot_shields(sizes)
+    assert np.all(np.diff(values) < 0)  # the laminar profile's speed grows with θ: bigger grains need less

@@ -58,6 +58,7 @@ Vorticity
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
@@ -144,6 +145,40 @@ def shields_critical(grain_size):
     """
     ds = np.asarray(grain_size, dtype=float)
     return 0.30 / (1.0 + 1.2 * ds) + 0.055 * (1.0 - np.exp(-0.020 * ds))
+
+
+def static_pivot_shields(grain_size, domain_height: float = 5.0, bed_diameter_ratio: float = 1.0):
+    """θ at which a static pivoting grain in the steady laminar channel profile starts to roll [1]
+    (docs/method.md §9.7; the paper's D* idea applied to the steady profile).
+
+    Model [choices]: the equilibrium drag F_D* = ½ ρ_f C_d(Re) U² d (eq. 16, White's C_d = 1 + 10 Re^(−2/3),
+    Re = U d/ν) of the velocity U at the grain centre, no lift, balanced about the downstream contact:
+    D* = F_D* cos α − F_G sin α = 0 with F_G = (s − 1) ρ_f g π d²/4 and sin α = K/(d + K). The profile is the
+    steady laminar one of the periodic channel with a free-slip lid at H over a no-slip datum at the bed-disc
+    crests y₀ = K: u(η) = (G/μ)(h η − η²/2), η = y − y₀, h = H − y₀, with the whole drive G H as the bed stress
+    (τ = ΔP H/L, the momentum balance). Then C_d(Re) Re² = (π/2) tan α D_gr³ fixes Re, and
+    θ = Re (H/d)/[(η_c/d)(h/d − η_c/(2d))] / D_gr³ depends on the grain only through D_gr. The grain centre is
+    η_c = K/2 + √(((d + K)/2)² − (K/2)²) − K above the datum.
+
+    Valid where the flow over the bed is laminar (small D_gr); it ignores the flow through the pocket, lift,
+    the fluid torque and any turbulence, so it is a reference line, not a prediction.
+    """
+    from scipy.optimize import brentq
+
+    k = float(bed_diameter_ratio)
+    tan_alpha = math.tan(math.asin(k / (1.0 + k)))
+    eta = 0.5 * k + math.sqrt((0.5 * (1.0 + k)) ** 2 - (0.5 * k) ** 2) - k  # grain centre above the datum [d]
+    h = float(domain_height) - k
+    geometry = float(domain_height) / (eta * (h - 0.5 * eta))
+
+    def one(size: float) -> float:
+        target = 0.5 * math.pi * tan_alpha * size**3
+        reynolds = brentq(lambda re: (1.0 + 10.0 * re ** (-2.0 / 3.0)) * re * re - target, 1e-12, 1e12, xtol=1e-14, rtol=1e-13)
+        return reynolds * geometry / size**3
+
+    sizes = np.asarray(grain_size, dtype=float)
+    values = np.vectorize(one, otypes=[float])(sizes)
+    return float(values) if values.ndim == 0 else values
 
 
 def shields_number(bed_shear_stress, diameter, particle_density, fluid_density, gravity=9.8):
