@@ -1,1 +1,89 @@
-"""Shared test fixtures."""
+"""Shared test fixtures, and the pinned measured numbers (``tests/data/pinned.json``).
+
+Some tests guard *measured* numbers of the solver (regression guards, not validations against published or
+exact answers): a confined cylinder's coarse-grid drag, the gap between two force estimators, the force a
+contact-held disc carries. Those numbers live in ``tests/data/pinned.json`` — value, tolerance, units and what
+measures them — not in the test code or its docstrings. A test compares with ``pinned.check(name, measured)``.
+
+Regenerate every pinned number after a deliberate change of the numerics (one command, also the slow ones)::
+
+    .venv/bin/python -m pytest -m pinned --update-pinned
+
+which runs the pinned tests, stores what they measure (tolerances are kept) and prints old → new; the diff of
+the data file is then reviewed and committed with the change that caused it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+
+PINNED_FILE = Path(__file__).with_name("data") / "pinned.json"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-pinned", action="store_true", default=False,
+                     help="store the measured values of pinned tests in tests/data/pinned.json instead of comparing")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "pinned: compares a measured number with tests/data/pinned.json")
+
+
+class Pinned:
+    """Measured numbers of tests/data/pinned.json (module docstring)."""
+
+    def __init__(self, path: Path, update: bool) -> None:
+        self.path = path
+        self.update = update
+        self.entries: dict = json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
+        self.changed: dict[str, tuple[float | None, float]] = {}
+
+    def value(self, name: str) -> float:
+        """The stored value of ``name`` (KeyError naming the file if it is missing)."""
+        if name not in self.entries:
+            raise KeyError(f"{name!r} is not in {self.path}; add it with --update-pinned")
+        return float(self.entries[name]["value"])
+
+    def check(self, name: str, measured: float) -> None:
+        """Assert ``measured`` equals the stored value within its stored relative or absolute tolerance, or (with
+        ``--update-pinned``) store it."""
+        measured = float(measured)
+        if self.update:
+            entry = self.entries.setdefault(name, {"relative_tolerance": 0.02})
+            old = entry.get("value")
+            entry["value"] = measured
+            self.changed[name] = (old, measured)
+            return
+        entry = self.entries.get(name)
+        if entry is None:
+            raise KeyError(f"{name!r} is not in {self.path}; add it with --update-pinned")
+        expected = float(entry["value"])
+        tolerance = dict(rel=entry.get("relative_tolerance"), abs=entry.get("absolute_tolerance"))
+        assert math.isfinite(measured), f"{name}: measured {measured}"
+        assert measured == pytest.approx(expected, **tolerance), (
+            f"{name}: measured {measured:.6g}, pinned {expected:.6g} ± {tolerance} ({entry.get('units', '')}); "
+            f"if the change is deliberate, regenerate with `pytest -m pinned --update-pinned`")
+
+    def save(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(dict(sorted(self.entries.items())), indent=2, ensure_ascii=False) + "\n"
+        handle, temporary = tempfile.mkstemp(dir=self.path.parent, prefix=".pinned.", suffix=".tmp")
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        os.replace(temporary, self.path)
+
+
+@pytest.fixture(scope="session")
+def pinned(request):
+    store = Pinned(PINNED_FILE, request.config.getoption("--update-pinned"))
+    yield store
+    if store.update and store.changed:
+        store.save()
+        for name, (old, new) in sorted(store.changed.items()):
+            print(f"pinned {name}: {old} → {new}")

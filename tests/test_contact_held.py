@@ -59,15 +59,18 @@ def constrained_pair():
     return _pressed_disc(False, CouplingScheme.CONSTRAINED), _pressed_disc(True, CouplingScheme.CONSTRAINED)
 
 
-def test_disc_on_stoppers_carries_the_held_force_in_its_contacts(constrained_pair):
-    """Measured (constrained, 8 cells per d, mean over the last 3 d/U of 15): contact force 2.4031 (in ½ρU²d)
-    against the held disc's fluid force 2.4031 (relative difference 1e-10), drift 3e-9 d. (The paper's order also
-    gives equal steady forces, 2.2001 — its eq. (15) — because the disc does not move in the steady state; the
-    schemes differ in the transients, tests/test_added_mass.py.)"""
+@pytest.mark.pinned
+def test_disc_on_stoppers_carries_the_held_force_in_its_contacts(constrained_pair, pinned):
+    """Constrained coupling, 8 cells per d, mean over the last 3 d/U of 15: the resting disc's contact force equals
+    the held disc's fluid force (measured to a relative 1e-10; asserted within 2 %), its drift stays below 1e-3 d,
+    and the held force (in ½ρU²d) is pinned. (The paper's order also gives equal steady forces — its eq. (15) —
+    because the disc does not move in the steady state; the schemes differ in the transients,
+    tests/test_added_mass.py.)"""
     resting, held = constrained_pair
     assert resting["drift"] < 1e-3
     # the resting disc is in equilibrium: its contacts balance its fluid force
     assert resting["contact"] == pytest.approx(-resting["fluid"], abs=0.01 * np.linalg.norm(resting["fluid"]))
     magnitude_resting = np.linalg.norm(resting["contact"])
     magnitude_held = np.linalg.norm(held["fluid"])
+    pinned.check("pressed_disc.re20.cells8.constrained.held_force", magnitude_held)
     assert magnitude_resting == pytest.approx(magnitude_held, rel=0.02), (resting, held)

@@ -45,14 +45,14 @@ def test_resting_disc_particle_equation_gravity_stays_put(scheme):
         assert r["max_speed"] < 1e-5  # spurious velocity, in √(g d)
 
 
-def test_resting_disc_grid_gravity_balance_and_measured_spurious_support():
+@pytest.mark.pinned
+def test_resting_disc_grid_gravity_balance_and_measured_spurious_support(pinned):
     """Gravity on the grid (docs/method.md §2): the disc still stays put and the forces balance, but part of its
     weight is carried by the fluid — the known flaw. This test pins the *measured* numbers of the paper's
-    explicit order at 8 cells per d and Δt = 2e-4 s (docs/method.md §2's MAC probe predicted +0.17 F_G):
-
-    * eq. (15) fluid force F_y = +0.156 F_G upward (the same at Δt = 1e-4 and 5e-5 s);
-    * the grid body force integrated with the eq. (15) weights is −0.949 F_G (partially covered cells
-      carry (1 − ρ_f/ρ_c) g < (1 − ρ_f/σ) g), so the contacts carry only 0.793 F_G.
+    explicit order at 8 cells per d and Δt = 2e-4 s (docs/method.md §2's MAC probe predicted +0.17 F_G), in
+    tests/data/pinned.json: the upward eq. (15) fluid force, the grid body force integrated with the eq. (15)
+    weights (partially covered cells carry (1 − ρ_f/ρ_c) g < (1 − ρ_f/σ) g) and the support the contacts are
+    left with, all in F_G.
 
     If a change moves these numbers, the flaw changed: update docs/validation.md §4 with it.
     """
@@ -60,9 +60,10 @@ def test_resting_disc_grid_gravity_balance_and_measured_spurious_support():
     assert r["drift"] < 1e-4
     # equilibrium: contact + fluid + body = 0 within 1 % of F_G
     assert r["contact"][1] + r["fluid"][1] + r["body"][1] == pytest.approx(0.0, abs=0.01)
-    assert r["fluid"][1] == pytest.approx(0.156, abs=0.01)
-    assert r["body"][1] == pytest.approx(-0.949, abs=0.005)
-    assert r["contact"][1] == pytest.approx(0.793, abs=0.01)
+    assert r["fluid"][1] > 0.05  # the flaw: the fluid carries part of the weight
+    pinned.check("resting_disc.grid_gravity.paper.fluid_force_y", r["fluid"][1])
+    pinned.check("resting_disc.grid_gravity.paper.body_force_y", r["body"][1])
+    pinned.check("resting_disc.grid_gravity.paper.contact_force_y", r["contact"][1])
 
 
 # -- a neutrally buoyant disc in uniform periodic flow -------------------------------------------

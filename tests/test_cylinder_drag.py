@@ -62,11 +62,13 @@ def test_strouhal_from_a_synthetic_lift_signal():
     assert math.isnan(_strouhal(t, 1e-5 * np.sin(t))[0])  # no shedding → NaN
 
 
-def test_coarse_confined_cylinder_smoke():
+@pytest.mark.pinned
+def test_coarse_confined_cylinder_smoke(pinned):
     """Smoke test of the whole case (≈ 3 s): Re = 20, 8 cells per d, a 4+8 × 8 d box (blockage 1/8, inlet 4 d
-    upstream). Heavy confinement raises C_d above the unbounded value: measured 2.262 (Dennis & Chang 2.045,
-    +10.6 %; White 2.357, −4 %). Asserted: steady, symmetric, above the unbounded reference and pinned to the
-    measured value within 2 % (a regression guard, not a validation — that is the slow tests' job)."""
+    upstream). Heavy confinement raises C_d above the unbounded value (Dennis & Chang 2.045; White 2.357).
+    Asserted: steady, symmetric, above the unbounded reference, and the eq. (15) and momentum-exchange C_d equal
+    to their pinned measured values (tests/data/pinned.json; a regression guard, not a validation — that is the
+    slow tests' job)."""
     case = FixedCylinderCase(reynolds=20, cells_per_diameter=8, upstream=4, downstream=8, height=8, duration=15.0,
                              averaging_window=2.0, coupling_scheme=CouplingScheme.PAPER)
     r = run(case)
@@ -74,13 +76,13 @@ def test_coarse_confined_cylinder_smoke():
     assert abs(r.drag_drift) < 5e-3  # steady
     assert abs(r.mean_lift) < 0.02
     assert r.mean_drag > DENNIS_CHANG[20]
-    assert r.mean_drag == pytest.approx(2.262, rel=0.02)
-    # force variants against the steady momentum balance of boxes 1, 2, 3 d around the cylinder
-    # (measured C_d,cv = 2.587 / 2.617 / 2.621; momentum exchange 2.562; eq. (15) 2.262):
+    pinned.check("confined_cylinder.re20.cells8.paper.drag_coefficient_equation_15", r.mean_drag)
+    pinned.check("confined_cylinder.re20.cells8.paper.drag_coefficient_momentum_exchange", r.mean_drag_momentum_exchange)
+    # force variants against the steady momentum balance of boxes 1, 2, 3 d around the cylinder:
     # the momentum the rigid-motion step removes *is* the drag the flow feels (within 3 %) ...
     for half_width in (1.0, 2.0, 3.0):
         assert r.mean_drag_momentum_exchange == pytest.approx(r.drag_control_volume[half_width], rel=0.03)
-    # ... and eq. (15) reports less than that (measured −13.6 % here; docs/validation.md §4)
+    # ... and eq. (15) reports less than that (docs/validation.md §4)
     assert r.mean_drag < 0.9 * r.drag_control_volume[2.0]
 
 
@@ -90,12 +92,15 @@ def _constrained_confined_cylinder(cells):
     return run(case)
 
 
-def test_coarse_confined_cylinder_constrained_force_against_the_control_volume_balance():
+@pytest.mark.pinned
+def test_coarse_confined_cylinder_constrained_force_against_the_control_volume_balance(pinned):
     """The constrained coupling's own force (the one that would move the particle) against the steady momentum
-    balance of boxes 1, 2, 3 d around the cylinder, same coarse case as the smoke test (a regression guard at
-    8 cells per d; the convergence is the slow test below). Measured: C_d 2.519 against 2.570 / 2.597 / 2.598
-    (−2.0 / −3.0 / −3.0 %), C_l −0.045 (the cylinder sits 0.1 cell off the mid-line; PAPER −0.013)."""
+    balance of boxes 1, 2, 3 d around the cylinder, same coarse case as the smoke test (8 cells per d; the
+    convergence is the slow test below), within 3.5 %; its C_d and C_l are pinned (the cylinder sits 0.1 cell off
+    the mid-line, hence the small lift)."""
     r = _constrained_confined_cylinder(8)
+    pinned.check("confined_cylinder.re20.cells8.constrained.drag_coefficient", r.mean_drag)
+    pinned.check("confined_cylinder.re20.cells8.constrained.lift_coefficient", r.mean_lift)
     assert abs(r.drag_drift) < 5e-3
     for half_width in (1.0, 2.0, 3.0):
         assert r.mean_drag == pytest.approx(r.drag_control_volume[half_width], rel=0.035)

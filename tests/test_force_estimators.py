@@ -48,14 +48,15 @@ def _sums(ws, state, grid, particles, velocity_before, dt, fluid_density):
     return closed, steady, change
 
 
+@pytest.mark.pinned
 @pytest.mark.parametrize("density_ratio", [2.5, 10.0])
-def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio):
+def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio, pinned):
     """(1) holds to round-off every step; at steady state (2) accounts for the whole gap F_mx − F_15.
 
     Subtracting (2) from (1) leaves exactly −Σ_c ρ_c ΔV (u_c^{n+1} − u_cⁿ)/Δt, the momentum change of the
     covered cells, so (1) − (2) = −change is a second identity; "steady" is then a measured statement:
-    at the end of this 15 d/U run the change is below 0.2 % of the gap (measured 0.006 % at σ/ρ_f = 2.5,
-    0.15 % at 10)."""
+    at the end of this 15 d/U run the change is below 0.2 % of the gap. The gap as a fraction of the force is
+    pinned (tests/data/pinned.json)."""
     case = FixedCylinderCase(reynolds=20, cells_per_diameter=8, upstream=4, downstream=8, height=8,
                              duration=15.0, averaging_window=2.0, density_ratio=density_ratio)
     setup = build(case)
@@ -76,7 +77,7 @@ def test_eq15_misses_the_fluid_part_of_partially_covered_cells(density_ratio):
     # steady: the covered cells' momentum no longer changes, so (2) is the gap
     assert abs(change) < 2e-3 * abs(gap)
     assert steady == pytest.approx(gap, rel=2e-3)
-    # and it is a sizeable part of the force, smaller for a heavier held disc (ρ_c → α σ in the band):
-    # measured gap / F_mx = 0.117 at σ/ρ_f = 2.5 and 0.059 at 10 (8 cells per d)
-    assert (0.1 if density_ratio == 2.5 else 0.04) < gap / mx < (0.13 if density_ratio == 2.5 else 0.07)
+    # and it is a sizeable part of the force, smaller for a heavier held disc (ρ_c → α σ in the band)
+    assert gap / mx > 0.04
+    pinned.check(f"held_cylinder.re20.cells8.density_ratio{density_ratio:g}.equation_15_gap_fraction", gap / mx)
     assert f15 < mx
