@@ -14,11 +14,11 @@ from typing import Optional
 
 import typer
 
-from . import runner, spec as spec_module
+from . import registry, runner, spec as spec_module
 
 app = typer.Typer(
     name="mics-study",
-    help="Parameter studies of incipient bed-particle motion (and fixed-cylinder drag) with the MICS solver.\n\n"
+    help="Parameter studies with the MICS solver. Case types: " + registry.describe_case_types() + ".\n\n"
          "Example: mics-study run studies/quick.yaml && mics-study report runs/quick",
     no_args_is_help=True,
     add_completion=False,
@@ -27,6 +27,8 @@ app = typer.Typer(
 
 SPEC_ERROR = 2
 CASE_FAILED = 1
+
+CASE_TYPE_HELP = f"With --case: the case type, one of {', '.join(registry.CASE_TYPES)} (default {registry.DEFAULT_CASE_TYPE})."
 
 
 def _echo_error(line: str) -> None:
@@ -119,7 +121,7 @@ def run(
 def validate(
     spec: Path = typer.Argument(..., help="Study YAML (or, with --case, a standalone case YAML)."),
     case: bool = typer.Option(False, "--case", help="SPEC is a standalone case, not a study."),
-    case_type: str = typer.Option("incipient_motion", "--case-type", help="With --case: incipient_motion (default) or fixed_cylinder."),
+    case_type: str = typer.Option("incipient_motion", "--case-type", help=CASE_TYPE_HELP),
     force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Check a study (or case) without running anything; exit code 2 if invalid.
@@ -243,8 +245,9 @@ def tables(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 
 @app.command()
 def report(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
-    """Study-level figures: onset time vs pressure-drop ratio, critical Shields vs the Shields curve, γ statistics;
-    for a drag (fixed-cylinder) study C_d vs Re against the White fit and the published values, St vs Re.
+    """Study-level figures of the study's case type (e.g. incipient motion: onset time vs pressure-drop ratio,
+    critical Shields vs the Shields curve, γ statistics; fixed cylinder: C_d and St vs Re against the published values;
+    settling disc: Re(t) and Re_max against the published 17.3; walled channel: C_d, C_l, Δp against the published ranges).
 
     Example: mics-study report runs/threshold   (or: mics-study report runs/drag)
     """
@@ -270,14 +273,14 @@ def report(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 @app.command()
 def schema(
     case: bool = typer.Option(False, "--case", help="Print the schema of a standalone case instead of a study."),
-    case_type: str = typer.Option("incipient_motion", "--case-type", help="With --case: incipient_motion (default) or fixed_cylinder."),
+    case_type: str = typer.Option("incipient_motion", "--case-type", help=CASE_TYPE_HELP),
 ) -> None:
     """Print the JSON schema of a study YAML (or of a case YAML with --case).
 
     Example: mics-study schema > study.schema.json   (mics-study schema --case --case-type fixed_cylinder)
     """
-    if case and case_type not in spec_module.CASE_SPECS:
-        _echo_error(f"--case-type: unknown case type {case_type!r}; choose one of {', '.join(spec_module.CASE_SPECS)}")
+    if case and case_type not in registry.CASE_TYPES:
+        _echo_error(f"--case-type: unknown case type {case_type!r}; choose one of {', '.join(registry.CASE_TYPES)}")
         raise typer.Exit(SPEC_ERROR)
     document = spec_module.case_json_schema(case_type) if case else spec_module.study_json_schema()
     typer.echo(json.dumps(document, indent=2, ensure_ascii=False))

@@ -10,42 +10,18 @@ and across runs, and changes when any value (or the schema version) changes.
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import BaseModel
 
-from .spec import CASE_SPECS, SPEC_SCHEMA_VERSION, StudySpec, SweepSpec, set_path
+from .axes import FLOAT_DIGITS, axis_blocks, canonical_number, canonicalise, combine_axes  # noqa: F401 - re-exported
+from .registry import case_type as _case_type
+from .spec import SPEC_SCHEMA_VERSION, StudySpec, set_path
 
 CASE_ID_LENGTH = 16
 """Hex digits of SHA-256 kept in a case id."""
-
-FLOAT_DIGITS = 12
-"""Significant digits kept when canonicalising floats for the case id."""
-
-
-def canonical_number(value: float) -> float:
-    """Round to FLOAT_DIGITS significant digits; −0.0 → 0.0. Non-finite floats are rejected."""
-    if not math.isfinite(value):
-        raise ValueError(f"non-finite number {value!r} in a case")
-    rounded = float(format(value, f".{FLOAT_DIGITS}g"))
-    return 0.0 if rounded == 0.0 else rounded
-
-
-def canonicalise(value: Any) -> Any:
-    """Recursively canonicalise a JSON-compatible value (floats rounded, keys as strings)."""
-    if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
-        return value
-    if isinstance(value, float):
-        return canonical_number(value)
-    if isinstance(value, dict):
-        return {str(key): canonicalise(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [canonicalise(item) for item in value]
-    raise TypeError(f"cannot canonicalise {type(value).__name__}")
 
 
 def canonical_case_document(case: BaseModel, case_type: str) -> dict[str, Any]:
@@ -77,45 +53,9 @@ class PlannedCase:
         return {"case_id": self.case_id, **canonical_case_document(self.case, self.case_type), "parameters": canonicalise(self.parameters)}
 
 
-def axis_blocks(sweep: SweepSpec) -> list[tuple[str | None, list[int]]]:
-    """Axis indices zipped together: one block for 'zip' mode; otherwise one per group label and
-    one per ungrouped axis, in order of first appearance."""
-    if sweep.mode == "zip":
-        return [(None, list(range(len(sweep.axes))))] if sweep.axes else []
-    blocks: list[tuple[str | None, list[int]]] = []
-    labels: dict[str, int] = {}
-    for index, axis in enumerate(sweep.axes):
-        if axis.group is None:
-            blocks.append((None, [index]))
-        elif axis.group in labels:
-            blocks[labels[axis.group]][1].append(index)
-        else:
-            labels[axis.group] = len(blocks)
-            blocks.append((axis.group, [index]))
-    return blocks
-
-
-def combine_axes(sweep: SweepSpec) -> list[dict[str, Any]]:
-    """Assignments {path: value} of the sweep: a product over blocks of zipped axes (axis order kept)."""
-    if not sweep.axes:
-        return [{}]
-    block_rows = []
-    for _, block in axis_blocks(sweep):
-        block_rows.append([{sweep.axes[i].path: value for i, value in zip(block, row)}
-                           for row in zip(*(sweep.axes[i].values for i in block))])
-    order = [axis.path for axis in sweep.axes]
-    assignments = []
-    for combination in itertools.product(*block_rows):
-        merged: dict[str, Any] = {}
-        for part in combination:
-            merged.update(part)
-        assignments.append({path: merged[path] for path in order})
-    return assignments
-
-
 def make_case(base: BaseModel, case_type: str, overrides: dict[str, Any]) -> PlannedCase:
     """Apply dotted-path overrides to a base case and name the result (values re-validated)."""
-    model = CASE_SPECS[case_type]
+    model = _case_type(case_type).model
     values = base.model_dump(mode="json")
     for path, value in overrides.items():
         values = set_path(values, path, value)
@@ -151,7 +91,7 @@ def swept_paths(study: StudySpec) -> list[str]:
 def planned_from_document(document: dict[str, Any]) -> PlannedCase:
     """Rebuild a PlannedCase from a case.json document (checks the stored id)."""
     case_type = document["case_type"]
-    case = CASE_SPECS[case_type].model_validate(document["case"])
+    case = _case_type(case_type).model.model_validate(document["case"])
     case_id = case_identifier(case, case_type)
     if document.get("case_id") not in (None, case_id):
         raise ValueError(f"case.json names case {document.get('case_id')} but its content hashes to {case_id}")

@@ -1,0 +1,435 @@
+"""Execution of one case: the solver call (in the case process, or inline), attempts, timeouts, retries.
+
+**Solver lookup.** Each case type's entry in :mod:`mics_study.registry` names its solver as an import
+reference ``module:function`` (or ``/path/to/file.py:function``), resolved lazily in the process that
+runs the case; callers can override it per run (tests inject a fake solver this way). The entry calls
+it (``CaseType.run``) with the one progress contract ``progress(phase, step, total)`` and turns the
+result into result.json fields and a time series (``CaseType.record``). A solver raises
+``SimulationDiverged`` (a RuntimeError) when a run blows up.
+
+**Timeouts [choice].** With ``isolation: subprocess`` (default) each attempt runs in its own Python
+process (``python -m mics_study.runner``), started by the worker; the worker waits at most
+``timeout`` seconds, then kills the process group. This works whatever the solver is doing (even
+inside a numba kernel) and also isolates crashes. The child exits if its parent worker dies: the
+worker's pid is passed on the command line and checked at once and every 0.2 s (also a worker that
+died during the child's start-up is noticed), plus the Linux parent-death signal. The child runs
+as ``python -P``: the working directory is not on its import path. A case whose result.json was
+written before the timeout kill counts as done; ``.*.tmp`` leftovers of a killed attempt are removed.
+With ``isolation: inline`` the case runs in the worker and the timeout is checked at every progress
+callback of the solver (cooperative, cheaper start-up, for debugging).
+
+**Retries.** ``retries`` extra attempts are made after a timeout or a crash of the case process.
+A solver exception (e.g. divergence) is deterministic and is not retried.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import importlib.util
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from . import registry
+from .files import (CaseFiles, atomic_write_json, case_lock, case_state, fcntl, has_result, now_iso, read_json, read_status,
+                    remove_temporary_files, save_time_series)
+
+SOLVER_REGISTRY: dict[str, str] = {name: entry.solver for name, entry in registry.CASE_TYPES.items()}
+"""Case type → import reference of the single-run function (resolved lazily; from :mod:`mics_study.registry`)."""
+
+FAILURE_KINDS = ("diverged", "settling_failed", "error", "timeout", "crashed")
+RETRIABLE_KINDS = ("timeout", "crashed")
+TRACEBACK_TAIL_LINES = 25
+PROGRESS_WRITE_INTERVAL = 2.0  # s between progress.json updates of a running case
+
+CASE_PROCESS_MODULE = "mics_study.runner"
+"""Module run as ``python -P -m`` for a case process (its ``__main__`` is :func:`case_process_main`)."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Solver lookup and versions
+# ----------------------------------------------------------------------------------------------
+
+
+def resolve_solver(reference: str) -> Callable[..., Any]:
+    """Import ``module:function`` or ``/path/file.py:function`` and return the function."""
+    target, separator, attribute = reference.rpartition(":")
+    if not separator or not target or not attribute:
+        raise ValueError(f"solver reference {reference!r} must look like 'module:function' or 'file.py:function'")
+    if target.endswith(".py"):
+        path = Path(target).resolve()
+        name = "mics_study_solver_" + str(abs(hash(str(path))))
+        module = sys.modules.get(name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:
+                raise ImportError(f"cannot load solver file {path}")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+    else:
+        module = importlib.import_module(target)
+    try:
+        return getattr(module, attribute)
+    except AttributeError:
+        raise ImportError(f"{target} has no function {attribute!r} (solver reference {reference!r}); "
+                          "the core's single-run function may not exist yet") from None
+
+
+def solver_reference(case_type: str, solvers: Mapping[str, str] | None = None) -> str:
+    table = {**SOLVER_REGISTRY, **(solvers or {})}
+    try:
+        return table[case_type]
+    except KeyError:
+        raise ValueError(f"no solver registered for case type {case_type!r}; known: {sorted(table)}") from None
+
+
+_CODE_VERSION: str | None = None
+
+
+def code_version() -> str:
+    """'<package version>+g<commit>' when a git checkout is available (read-only query), else the version."""
+    global _CODE_VERSION
+    if _CODE_VERSION is None:
+        try:
+            from importlib.metadata import version
+
+            package = version("mics")
+        except Exception:  # pragma: no cover
+            import mics_core
+
+            package = getattr(mics_core, "__version__", "unknown")
+        commit = ""
+        with contextlib.suppress(Exception):
+            output = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=Path(__file__).resolve().parent,
+                                    capture_output=True, text=True, timeout=5)
+            if output.returncode == 0:
+                commit = output.stdout.strip()
+        _CODE_VERSION = f"{package}+g{commit}" if commit else package
+    return _CODE_VERSION
+
+
+def library_versions() -> dict[str, str]:
+    versions = {"python": sys.version.split()[0]}
+    for name in ("numpy", "numba", "scipy", "h5py", "mics_core"):
+        module = sys.modules.get(name)
+        if module is None:
+            with contextlib.suppress(Exception):
+                module = importlib.import_module(name)
+        if module is not None:
+            versions[name] = str(getattr(module, "__version__", "unknown"))
+    return versions
+
+
+# ----------------------------------------------------------------------------------------------
+# Executing one case (in the case process, or inline)
+# ----------------------------------------------------------------------------------------------
+
+
+class CaseTimeout(RuntimeError):
+    """The case exceeded its wall-clock limit (raised from the progress callback, inline mode)."""
+
+
+def classify_exception(error: BaseException) -> str:
+    if isinstance(error, CaseTimeout):
+        return "timeout"
+    names = {cls.__name__ for cls in type(error).__mro__}
+    if "SettlingFailed" in names:
+        return "settling_failed"
+    if "SimulationDiverged" in names:
+        return "diverged"
+    return "error"
+
+
+def error_document(error: BaseException) -> dict[str, Any]:
+    lines = traceback.format_exception(type(error), error, error.__traceback__)
+    tail = "".join(lines).splitlines()[-TRACEBACK_TAIL_LINES:]
+    return {"kind": classify_exception(error), "type": type(error).__name__, "message": str(error), "traceback_tail": "\n".join(tail)}
+
+
+def execute_case(directory: Path, reference: str, deadline: float | None = None) -> dict[str, Any]:
+    """Run the solver for the case in ``directory`` and write time_series.npz, then result.json.
+
+    ``deadline`` (time.monotonic() value) is checked at every progress callback. Raises whatever the
+    solver raises.
+    """
+    from .sweep import planned_from_document
+
+    files = CaseFiles(Path(directory))
+    document = read_json(files.case)
+    if not isinstance(document, dict):
+        raise RuntimeError(f"{files.case} is missing or unreadable")
+    planned = planned_from_document(document)
+    core_case = planned.case.to_core()
+    solver = resolve_solver(reference)
+    last_write = [0.0]
+    started = time.monotonic()
+
+    def progress(*arguments: Any) -> None:
+        """The uniform contract ``progress(phase, step, total)`` (``progress(step, total)`` accepted too)."""
+        step, total = arguments[-2], arguments[-1]
+        phase = arguments[0] if len(arguments) > 2 else None
+        now = time.monotonic()
+        if deadline is not None and now > deadline:
+            raise CaseTimeout(f"case exceeded its time limit at step {step} of {total}")
+        if now - last_write[0] >= PROGRESS_WRITE_INTERVAL:
+            last_write[0] = now
+            with contextlib.suppress(OSError):
+                atomic_write_json(files.progress, {"phase": phase, "step": int(step), "total": int(total), "elapsed_seconds": now - started})
+
+    version, versions = code_version(), library_versions()  # before the solver: keeps the persist window short
+    entry = registry.case_type(planned.case_type)
+    result = entry.run(solver, core_case, files.hdf5, progress)
+    elapsed = time.monotonic() - started
+    fields, series = entry.record(result, planned.case)
+    document = {"case_id": planned.case_id, "case_type": planned.case_type, **fields}
+    save_time_series(files.time_series, series)
+    steps = int(len(next(iter(series.values())))) if series else 0
+    output_path = getattr(result, "output_path", None)
+    document.update({
+        "output_path": Path(output_path).name if output_path else None,
+        "time_series_file": files.time_series.name,
+        "steps": steps,
+        "elapsed_seconds": elapsed,
+        "solver": reference,
+        "code_version": version,
+        "library_versions": versions,
+        "finished": now_iso(),
+    })
+    atomic_write_json(files.result, document)
+    return document
+
+
+PARENT_GONE_EXIT_CODE = 70
+"""Exit code of a case process whose worker died."""
+
+
+def _request_parent_death_signal() -> None:
+    """Linux: ask the kernel to SIGKILL this process when its parent thread exits (prctl PR_SET_PDEATHSIG)."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+
+
+def _parent_watchdog(parent: int | None = None, interval: float = 0.2, death_signal: bool = False) -> None:
+    """Exit the case process if the worker that started it dies (e.g. SIGKILL of the study).
+
+    ``parent`` is the worker's pid as the worker passed it on the command line: comparing with it
+    (not with the parent seen at start-up) also catches a worker that died before this process got
+    here. Checked once immediately, then every ``interval`` seconds. With ``death_signal`` (the worker
+    started this process from its main thread: the kernel signal fires when that *thread* exits) the
+    Linux parent-death signal is requested as well, so the process dies with the worker at once.
+    """
+    parent = os.getppid() if parent is None else parent
+    if death_signal:
+        _request_parent_death_signal()
+    if os.getppid() != parent:
+        os._exit(PARENT_GONE_EXIT_CODE)
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent:
+                os._exit(PARENT_GONE_EXIT_CODE)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _hold_inherited_lock(descriptor: int | None) -> None:
+    """Check that the case lock inherited from the worker is really held (same open file description)."""
+    if descriptor is None or fcntl is None or descriptor < 0:
+        return
+    fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)  # no-op on the shared description; raises if not ours
+
+
+def case_process_main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mics_study.runner", description="Run one case directory (internal).")
+    parser.add_argument("directory", type=Path)
+    parser.add_argument("--solver", required=True)
+    parser.add_argument("--parent-pid", type=int, default=None)
+    parser.add_argument("--lock-fd", type=int, default=None)
+    parser.add_argument("--death-signal", action="store_true")
+    arguments = parser.parse_args(argv)
+    _parent_watchdog(arguments.parent_pid, death_signal=arguments.death_signal)
+    _hold_inherited_lock(arguments.lock_fd)
+    files = CaseFiles(arguments.directory)
+    print(f"[{now_iso()}] case {files.directory.name}: solver {arguments.solver}, pid {os.getpid()}", flush=True)
+    try:
+        document = execute_case(files.directory, arguments.solver)
+    except BaseException as error:  # noqa: BLE001 - every failure is recorded
+        details = error_document(error)
+        with contextlib.suppress(Exception):
+            atomic_write_json(files.error, details)
+        print(details["traceback_tail"], file=sys.stderr, flush=True)
+        return 3
+    print(f"[{now_iso()}] done in {document['elapsed_seconds']:.3f} s, {document['steps']} steps", flush=True)
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# One case, with status bookkeeping (runs in a worker)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CaseOutcome:
+    """What a worker reports back for one case."""
+
+    case_id: str
+    state: str  # done | failed | running (held by another process) | skipped (already done)
+    attempts: int = 0
+    elapsed_seconds: float = 0.0
+    error_kind: str | None = None
+    error_message: str | None = None
+
+
+def _log(files: CaseFiles, text: str) -> None:
+    with open(files.log, "a", encoding="utf-8") as stream:
+        stream.write(f"[{now_iso()}] {text}\n")
+
+
+def _tail(path: Path, lines: int = TRACEBACK_TAIL_LINES) -> str:
+    try:
+        return "\n".join(path.read_text(encoding="utf-8", errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def _case_command(files: CaseFiles, reference: str, lock_descriptor: int | None) -> list[str]:
+    """The case process's command line: ``-P`` keeps the working directory off ``sys.path`` (a
+    ``h5py.py`` next to where ``run`` was started must not be imported by the case)."""
+    command = [sys.executable, "-P", "-m", CASE_PROCESS_MODULE, str(files.directory), "--solver", reference,
+               "--parent-pid", str(os.getpid())]
+    if lock_descriptor is not None and lock_descriptor >= 0:
+        command += ["--lock-fd", str(lock_descriptor)]
+    if threading.current_thread() is threading.main_thread():  # dask runs tasks in threads that may exit
+        command.append("--death-signal")
+    return command
+
+
+def _case_environment() -> dict[str, str]:
+    """The worker's environment with mics first on PYTHONPATH, without empty (= working directory) entries."""
+    package_root = str(Path(__file__).resolve().parent.parent)
+    environment = dict(os.environ)
+    inherited = [entry for entry in environment.get("PYTHONPATH", "").split(os.pathsep) if entry and entry != "."]
+    environment["PYTHONPATH"] = os.pathsep.join([package_root, *inherited])
+    environment["PYTHONSAFEPATH"] = "1"
+    return environment
+
+
+def _attempt_subprocess(files: CaseFiles, reference: str, timeout: float | None, status: dict,
+                        lock_descriptor: int | None = None) -> dict | None:
+    """One attempt in a child process; returns an error document or None on success.
+
+    A case whose process wrote its result but was killed at the timeout (or crashed after) counts as
+    done: the result is complete (result.json is written last, atomically).
+    """
+    with contextlib.suppress(FileNotFoundError):
+        files.error.unlink()
+    pass_fds = (lock_descriptor,) if lock_descriptor is not None and lock_descriptor >= 0 else ()
+    with open(files.log, "ab") as log:
+        process = subprocess.Popen(_case_command(files, reference, lock_descriptor),
+                                   stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                   start_new_session=True, env=_case_environment(), pass_fds=pass_fds)
+        status["case_pid"] = process.pid
+        atomic_write_json(files.status, status)
+        try:
+            code = process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+            remove_temporary_files(files.directory)
+            if has_result(files):  # finished right at the limit: the result is complete
+                return None
+            return {"kind": "timeout", "type": "CaseTimeout", "message": f"case exceeded its time limit of {timeout:g} s (process killed)",
+                    "traceback_tail": _tail(files.log)}
+    if has_result(files):
+        return None
+    remove_temporary_files(files.directory)
+    details = read_json(files.error)
+    if isinstance(details, dict):
+        return details
+    reason = f"killed by signal {-code}" if code < 0 else f"exit code {code}"
+    return {"kind": "crashed", "type": "ProcessError", "message": f"case process ended without a result ({reason})", "traceback_tail": _tail(files.log)}
+
+
+def _attempt_inline(files: CaseFiles, reference: str, timeout: float | None) -> dict | None:
+    deadline = time.monotonic() + timeout if timeout else None
+    try:
+        execute_case(files.directory, reference, deadline)
+    except Exception as error:  # noqa: BLE001
+        if has_result(files):
+            return None
+        details = error_document(error)
+        atomic_write_json(files.error, details)
+        return details
+    return None
+
+
+def run_case_task(directory: str, reference: str, timeout: float | None = None, retries: int = 0,
+                  isolation: str = "subprocess") -> CaseOutcome:
+    """Run one case directory to completion (done or failed), updating status.json. Never raises."""
+    files = CaseFiles(Path(directory))
+    case_id = files.directory.name
+    try:
+        with case_lock(files.lock) as lock_descriptor:
+            if lock_descriptor is None:
+                return CaseOutcome(case_id, "running", error_message="another process is running this case")
+            if case_state(files.directory) == "done":
+                return CaseOutcome(case_id, "skipped")
+            remove_temporary_files(files.directory)
+            status = read_status(files)
+            attempts = int(status.get("attempts", 0))
+            history = list(status.get("history", []))
+            started_all = time.monotonic()
+            details: dict | None = None
+            for attempt in range(retries + 1):
+                attempts += 1
+                started = now_iso()
+                clock = time.monotonic()
+                status = {"case_id": case_id, "state": "running", "attempts": attempts, "started": started, "finished": None,
+                          "host": socket.gethostname(), "pid": os.getpid(), "isolation": isolation, "error": None, "history": history}
+                atomic_write_json(files.status, status)
+                _log(files, f"attempt {attempts} started ({isolation}, timeout {timeout} s)")
+                if isolation == "inline":
+                    details = _attempt_inline(files, reference, timeout)
+                else:
+                    details = _attempt_subprocess(files, reference, timeout, status, lock_descriptor)
+                elapsed = time.monotonic() - clock
+                history.append({"attempt": attempts, "started": started, "elapsed_seconds": elapsed,
+                                "outcome": "done" if details is None else details.get("kind", "error")})
+                status.update({"finished": now_iso(), "elapsed_seconds": elapsed, "history": history})
+                if details is None:
+                    status["state"] = "done"
+                    atomic_write_json(files.status, status)
+                    _log(files, f"attempt {attempts} done in {elapsed:.3f} s")
+                    return CaseOutcome(case_id, "done", attempts, time.monotonic() - started_all)
+                status["state"] = "failed"
+                status["error"] = details
+                atomic_write_json(files.status, status)
+                _log(files, f"attempt {attempts} failed ({details.get('kind')}): {details.get('message')}")
+                if details.get("kind") not in RETRIABLE_KINDS:
+                    break
+            assert details is not None
+            return CaseOutcome(case_id, "failed", attempts, time.monotonic() - started_all, details.get("kind"), details.get("message"))
+    except Exception as error:  # noqa: BLE001 - a bookkeeping failure must not stop the study
+        return CaseOutcome(case_id, "failed", 0, 0.0, "error", f"runner error: {type(error).__name__}: {error}")
+
+
+
+_case_process_main = case_process_main
