@@ -1,0 +1,132 @@
+"""The case-type registry and the two case types added through it (settling_disc, walled_channel), run end to
+end through ``mics-study run`` and ``report`` on tiny cases with the real core."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from mics_core.cases.settling_disc import PUBLISHED_MAXIMUM_REYNOLDS
+from mics_study import registry, spec as spec_module
+from mics_study.case_types.base import relative_gap_to_range
+from mics_study.case_types.walled_channel import WalledChannelCaseSpec
+from mics_study.cli import app
+from mics_study.tables import read_table, read_units
+
+cli = CliRunner()
+
+
+def run_study(tmp_path: Path, text: str) -> Path:
+    spec = tmp_path / "study.yaml"
+    spec.write_text(text)
+    directory = tmp_path / "run"
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--out", str(directory)])
+    assert result.exit_code == 0, result.output
+    return directory
+
+
+def test_every_registered_type_is_a_complete_entry():
+    assert list(registry.CASE_TYPES)[:2] == ["incipient_motion", "fixed_cylinder"]
+    for name, entry in registry.CASE_TYPES.items():
+        assert entry.name == name
+        assert spec_module.CASE_SPECS[name] is entry.model
+        assert registry.case_type_of(entry.model()) is entry
+        assert spec_module.case_problems(entry.model())[0] == [], name  # the defaults are a valid case
+    with pytest.raises(registry.UnknownCaseType, match="known: incipient_motion"):
+        registry.case_type("nope")
+
+
+def test_relative_gap_to_range():
+    assert relative_gap_to_range(5.58, 5.57, 5.59) == 0.0
+    assert relative_gap_to_range(5.0, 5.57, 5.59) == pytest.approx((5.0 - 5.57) / 5.57)
+    assert relative_gap_to_range(6.0, 5.57, 5.59) == pytest.approx((6.0 - 5.59) / 5.59)
+    assert math.isnan(relative_gap_to_range(math.nan, 1.0, 2.0))
+
+
+def test_bad_settling_spec_names_file_key_and_reason(tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("name: bad\ncase_type: settling_disc\ncase:\n  cells_per_diameter: 8\n  release: [0.0005, 0.04]\n")
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2
+    assert f"{spec}: case.release: the disc centre at x = 0.0005 m" in result.output
+    spec.write_text("name: bad\ncase_type: settling_disc\ncase:\n  cells_per_diameter: 8\n  width: 0.0201\n")
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2 and f"{spec}: case.width:" in result.output and "whole number of cells" in result.output
+
+
+def test_walled_channel_maps_onto_the_core_benchmark_case():
+    core = WalledChannelCaseSpec(cells_per_diameter=20).to_core()
+    assert core.walls.value == "no_slip" and core.upstream == 2.0 and core.height == 4.1
+    assert core.centre_offset == pytest.approx((0.0, -0.05 * 20))  # validation/channel_benchmark.py
+    assert core.velocity == pytest.approx(0.2) and core.fluid.density == 1.0
+
+
+def test_threshold_search_refused_for_the_new_types(tmp_path):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("name: bad\nstudy_type: threshold_search\ncase_type: walled_channel\n"
+                    "search: {lower: 0.5, upper: 1.5, tolerance: 0.1, horizon: 0.1}\n")
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2 and "only valid with case_type: incipient_motion" in result.output
+
+
+def test_settling_disc_end_to_end(tmp_path):
+    directory = run_study(tmp_path, """
+name: settling_tiny
+case_type: settling_disc
+case:
+  cells_per_diameter: 4
+  duration: 0.02
+sweep:
+  axes:
+    - path: coupling_scheme
+      values: [constrained, paper]
+execution: {jobs: 1, timeout: 300}
+""")
+    table = read_table(directory / "tables" / "settling.parquet")
+    assert len(table) == 2 and (table["status"] == "done").all()
+    assert read_units(directory / "tables" / "settling.parquet")["maximum_reynolds"] == "1"
+    # a 0.02 s run is far from the benchmark's maximum: positive, small, and not compared with 17.3
+    assert (table["maximum_reynolds"] > 0).all() and (table["maximum_reynolds"] < PUBLISHED_MAXIMUM_REYNOLDS).all()
+    assert not table["benchmark_set_up"].any() and table["maximum_reynolds_gap"].isna().all()
+    assert (table["lateral_drift"] < 1e-6).all()  # released on the symmetry line
+    series = read_table(directory / "tables" / "time_series.parquet")
+    assert set(series["variable"]) >= {"reynolds", "velocity_y", "position_y"}
+    figures = cli.invoke(app, ["report", str(directory)])
+    assert figures.exit_code == 0, figures.output
+    assert json.loads((directory / "figures" / "figures.json").read_text())["figures"] == ["settling_reynolds.png", "settling_maximum.png"]
+
+
+def test_walled_channel_end_to_end(tmp_path):
+    directory = run_study(tmp_path, """
+name: channel_tiny
+case_type: walled_channel
+case:
+  cells_per_diameter: 10
+  downstream: 4
+  duration: 1
+  averaging_window: 0.5
+execution: {jobs: 1, timeout: 300}
+""")
+    table = read_table(directory / "tables" / "channel.parquet")
+    assert len(table) == 1 and table["status"].iloc[0] == "done"
+    row = table.iloc[0]
+    assert row["drag_coefficient"] > 1.0 and row["pressure_difference"] > 0.0
+    assert not row["benchmark_set_up"] and math.isnan(row["drag_gap"])  # a shortened channel: no published value
+    figures = cli.invoke(app, ["report", str(directory)])
+    assert figures.exit_code == 0, figures.output
+    assert (directory / "figures" / "channel_benchmark.png").exists()
+
+
+def test_walled_channel_gaps_are_computed_in_the_benchmark_set_up():
+    from mics_study.case_types import walled_channel
+
+    case = WalledChannelCaseSpec()
+    derived = walled_channel.derived(case, {"drag_coefficient": 5.0, "lift_coefficient": 0.0107, "pressure_difference": 0.12})
+    assert derived["benchmark_set_up"]
+    assert derived["drag_gap"] == pytest.approx(5.0 / 5.57 - 1.0)
+    assert derived["lift_gap"] == 0.0
+    assert derived["pressure_difference_gap"] == pytest.approx(0.12 / 0.1176 - 1.0)
