@@ -48,6 +48,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from mics_core import diagnostics as _diagnostics
 from mics_core.cases import fixed_cylinder as _fixed_cylinder
 from mics_core.cases.incipient_motion import EVENT_NAMES
 
@@ -101,30 +102,38 @@ DERIVED_UNITS = {
 
 
 def soulsby_whitehouse(dimensionless_grain_size: float | np.ndarray) -> float | np.ndarray:
-    """θ_cr = 0.30/(1 + 1.2 D_gr) + 0.055 [1 − exp(−0.020 D_gr)] (Soulsby & Whitehouse 1997)."""
-    d = np.asarray(dimensionless_grain_size, dtype=float)
-    value = 0.30 / (1.0 + 1.2 * d) + 0.055 * (1.0 - np.exp(-0.020 * d))
+    """θ_cr = 0.30/(1 + 1.2 D_gr) + 0.055 [1 − exp(−0.020 D_gr)] (Soulsby & Whitehouse 1997): the core's
+    :func:`mics_core.diagnostics.shields_critical`."""
+    value = np.asarray(_diagnostics.shields_critical(dimensionless_grain_size))
     return float(value) if value.ndim == 0 else value
 
 
 def derived_groups(case: Mapping[str, Any]) -> dict[str, float]:
-    """Derived quantities of a (JSON-dumped) incipient-motion case; see the module docstring."""
+    """Derived quantities of a (JSON-dumped) incipient-motion case; see the module docstring.
+
+    One definition each: the pressure drop is the core's (:func:`mics_core.cases.incipient_motion.pressure_drop`),
+    the submerged weight, scales, Galileo number and grain size are :mod:`mics_core.diagnostics`'.
+    """
+    from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop
+
     d = float(case["particle_diameter"])
     s = float(case["specific_gravity"])
     rho_f = float(case["fluid_density"])
     nu = float(case["kinematic_viscosity"])
     g = float(case["gravity"])
     rho_s = s * rho_f
-    galileo = math.sqrt(max(s - 1.0, 0.0) * g * d**3) / nu
-    grain = d * (g * max(s - 1.0, 0.0) / nu**2) ** (1.0 / 3.0)
+    excess = max(s, 1.0)  # (s − 1) clipped at 0, as before: no NaN for a (refused) neutrally buoyant grain
+    grain = float(_diagnostics.dimensionless_grain_size(d, excess, nu, g))
+    scalars = IncipientMotionCase(particle_diameter=d, specific_gravity=s, fluid_density=rho_f, gravity=g,
+                                  pressure_drop_ratio=float(case["pressure_drop_ratio"]))
     return {
         "particle_density": rho_s,
-        "pressure_drop": float(case["pressure_drop_ratio"]) * rho_s * g * d,
+        "pressure_drop": pressure_drop(scalars),
         "grid_spacing": d / float(case["cells_per_diameter"]),
-        "time_scale": math.sqrt(d / g),
-        "velocity_scale": math.sqrt(g * d),
-        "submerged_weight": (rho_s - rho_f) * g * math.pi * d**2 / 4.0,
-        "galileo": galileo,
+        "time_scale": _diagnostics.time_scale(d, g),
+        "velocity_scale": _diagnostics.velocity_scale(d, g),
+        "submerged_weight": float(_diagnostics.submerged_weight(d, rho_s, rho_f, g)),
+        "galileo": float(_diagnostics.galileo_number(d, excess, nu, g)),
         "dimensionless_grain_size": grain,
         "shields_critical_soulsby_whitehouse": soulsby_whitehouse(grain),
     }
