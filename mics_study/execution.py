@@ -8,7 +8,7 @@ result into result.json fields and a time series (``CaseType.record``). A solver
 ``SimulationDiverged`` (a RuntimeError) when a run blows up.
 
 **Timeouts [choice].** With ``isolation: subprocess`` (default) each attempt runs in its own Python
-process (``python -m mics_study.runner``), started by the worker; the worker waits at most
+process (``python -m mics_study.case_process``), started by the worker; the worker waits at most
 ``timeout`` seconds, then kills the process group. This works whatever the solver is doing (even
 inside a numba kernel) and also isolates crashes. The child exits if its parent worker dies: the
 worker's pid is passed on the command line and checked at once and every 0.2 s (also a worker that
@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from . import registry
+from .parent_watch import PARENT_GONE_EXIT_CODE, parent_watchdog  # noqa: F401 - re-exported
 from .files import (CaseFiles, atomic_write_json, case_lock, case_state, fcntl, has_result, now_iso, read_json, read_status,
                     remove_temporary_files, save_time_series)
 
@@ -52,8 +53,9 @@ RETRIABLE_KINDS = ("timeout", "crashed")
 TRACEBACK_TAIL_LINES = 25
 PROGRESS_WRITE_INTERVAL = 2.0  # s between progress.json updates of a running case
 
-CASE_PROCESS_MODULE = "mics_study.runner"
-"""Module run as ``python -P -m`` for a case process (its ``__main__`` is :func:`case_process_main`)."""
+CASE_PROCESS_MODULE = "mics_study.case_process"
+"""Module run as ``python -P -m`` for a case process: it arms the parent watch before anything heavy is imported,
+then calls :func:`case_process_main`."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -210,45 +212,6 @@ def execute_case(directory: Path, reference: str, deadline: float | None = None)
     return document
 
 
-PARENT_GONE_EXIT_CODE = 70
-"""Exit code of a case process whose worker died."""
-
-
-def _request_parent_death_signal() -> None:
-    """Linux: ask the kernel to SIGKILL this process when its parent thread exits (prctl PR_SET_PDEATHSIG)."""
-    if not sys.platform.startswith("linux"):
-        return
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-
-
-def _parent_watchdog(parent: int | None = None, interval: float = 0.2, death_signal: bool = False) -> None:
-    """Exit the case process if the worker that started it dies (e.g. SIGKILL of the study).
-
-    ``parent`` is the worker's pid as the worker passed it on the command line: comparing with it
-    (not with the parent seen at start-up) also catches a worker that died before this process got
-    here. Checked once immediately, then every ``interval`` seconds. With ``death_signal`` (the worker
-    started this process from its main thread: the kernel signal fires when that *thread* exits) the
-    Linux parent-death signal is requested as well, so the process dies with the worker at once.
-    """
-    parent = os.getppid() if parent is None else parent
-    if death_signal:
-        _request_parent_death_signal()
-    if os.getppid() != parent:
-        os._exit(PARENT_GONE_EXIT_CODE)
-
-    def watch() -> None:
-        while True:
-            time.sleep(interval)
-            if os.getppid() != parent:
-                os._exit(PARENT_GONE_EXIT_CODE)
-
-    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
-
-
 def _hold_inherited_lock(descriptor: int | None) -> None:
     """Check that the case lock inherited from the worker is really held (same open file description)."""
     if descriptor is None or fcntl is None or descriptor < 0:
@@ -256,15 +219,18 @@ def _hold_inherited_lock(descriptor: int | None) -> None:
     fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)  # no-op on the shared description; raises if not ours
 
 
-def case_process_main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mics_study.runner", description="Run one case directory (internal).")
+def case_process_main(argv: list[str] | None = None, watch_parent: bool = True) -> int:
+    """Run one case directory (the case process). ``watch_parent=False`` when the caller
+    (:mod:`mics_study.case_process`) has armed the parent watch already."""
+    parser = argparse.ArgumentParser(prog="python -m mics_study.case_process", description="Run one case directory (internal).")
     parser.add_argument("directory", type=Path)
     parser.add_argument("--solver", required=True)
     parser.add_argument("--parent-pid", type=int, default=None)
     parser.add_argument("--lock-fd", type=int, default=None)
     parser.add_argument("--death-signal", action="store_true")
     arguments = parser.parse_args(argv)
-    _parent_watchdog(arguments.parent_pid, death_signal=arguments.death_signal)
+    if watch_parent:
+        parent_watchdog(arguments.parent_pid, death_signal=arguments.death_signal)
     _hold_inherited_lock(arguments.lock_fd)
     files = CaseFiles(arguments.directory)
     print(f"[{now_iso()}] case {files.directory.name}: solver {arguments.solver}, pid {os.getpid()}", flush=True)

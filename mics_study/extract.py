@@ -48,7 +48,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from mics_core import diagnostics as _diagnostics
+from mics_core.cases import incipient_diagnostics as _diagnostics
 from mics_core.cases import fixed_cylinder as _fixed_cylinder
 from mics_core.cases.incipient_motion import EVENT_NAMES
 
@@ -103,7 +103,7 @@ DERIVED_UNITS = {
 
 def soulsby_whitehouse(dimensionless_grain_size: float | np.ndarray) -> float | np.ndarray:
     """θ_cr = 0.30/(1 + 1.2 D_gr) + 0.055 [1 − exp(−0.020 D_gr)] (Soulsby & Whitehouse 1997): the core's
-    :func:`mics_core.diagnostics.shields_critical`."""
+    :func:`mics_core.cases.incipient_diagnostics.shields_critical`."""
     value = np.asarray(_diagnostics.shields_critical(dimensionless_grain_size))
     return float(value) if value.ndim == 0 else value
 
@@ -112,7 +112,7 @@ def derived_groups(case: Mapping[str, Any]) -> dict[str, float]:
     """Derived quantities of a (JSON-dumped) incipient-motion case; see the module docstring.
 
     One definition each: the pressure drop is the core's (:func:`mics_core.cases.incipient_motion.pressure_drop`),
-    the submerged weight, scales, Galileo number and grain size are :mod:`mics_core.diagnostics`'.
+    the submerged weight, scales, Galileo number and grain size are :mod:`mics_core.cases.incipient_diagnostics`'.
     """
     from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop
 

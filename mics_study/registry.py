@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
-from .case_types import fixed_cylinder, incipient_motion, settling_disc, walled_channel
+from .case_types import fixed_cylinder, incipient_motion, scene, settling_disc, walled_channel
 from .case_types.base import CaseType, Progress, ReportContext  # noqa: F401 - re-exported
 
 CASE_TYPES: dict[str, CaseType] = {entry.name: entry for entry in (
@@ -32,6 +32,7 @@ CASE_TYPES: dict[str, CaseType] = {entry.name: entry for entry in (
     fixed_cylinder.CASE_TYPE,
     settling_disc.CASE_TYPE,
     walled_channel.CASE_TYPE,
+    scene.CASE_TYPE,
 )}
 """Case type name → its entry (the order is the order of help texts and of the study schema's union)."""
 

@@ -5,8 +5,8 @@ The pieces it orchestrates live in their own modules (re-exported here for calle
 locks), :mod:`mics_study.execution` (one case: the solver call through its case-type entry, subprocess
 isolation, timeouts, retries) and :mod:`mics_study.backends` (joblib/loky and dask.distributed).
 
-``python -m mics_study.runner DIRECTORY --solver REF`` is the case process the worker starts
-(:func:`mics_study.execution.case_process_main`).
+``python -m mics_study.case_process DIRECTORY --solver REF`` is the case process the worker starts
+(:mod:`mics_study.case_process`; ``python -m mics_study.runner`` still runs one, for old command lines).
 
 A ``running`` status left by a killed process is treated as not done: on the next ``run`` the case
 runs again. A resumed run cannot start a second solver while an orphaned case process still holds the
@@ -419,4 +419,6 @@ def study_status(directory: Path) -> dict[str, Any]:
             "search": read_json(directory / "search.json")}
 
 if __name__ == "__main__":
-    sys.exit(case_process_main())
+    from .case_process import main as _case_process
+
+    sys.exit(_case_process())

@@ -94,8 +94,7 @@ def test_relative_imports_resolve_to_package_modules():
 
 
 @pytest.mark.parametrize("package", [
-    pytest.param("mics_core", marks=pytest.mark.xfail(strict=False, reason=(
-        "mics_core.io ↔ mics_core.cases.incipient_motion import each other; fixed on main by the core refactoring"))),
+    "mics_core",
     "mics_study",
 ])
 def test_no_import_cycles(package):

@@ -101,7 +101,7 @@ def results(directory: Path) -> dict[str, bytes]:
 
 
 def case_processes(directory: Path) -> list[int]:
-    """pids of live case processes (python -m mics_study.runner) working in ``directory``."""
+    """pids of live case processes (python -m mics_study.case_process) working in ``directory``."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -110,7 +110,7 @@ def case_processes(directory: Path) -> list[int]:
             command = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"mics_study.runner" in command and any(str(directory).encode() in part for part in command):
+        if b"mics_study.case_process" in command and any(str(directory).encode() in part for part in command):
             try:
                 state = (entry / "stat").read_text().split(") ", 1)[1].split()[0]
             except (OSError, IndexError):

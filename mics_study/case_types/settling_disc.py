@@ -108,8 +108,8 @@ def case_size(case: SettlingDiscCaseSpec) -> CaseSize:
 
 
 def core_setup(case: SettlingDiscCaseSpec) -> CoreSetup:
-    grid, walls, state, particles, settings, fluid = core.build(case.to_core())
-    return CoreSetup(state, grid, settings, "time_step" if case.time_step is not None else "viscous_number")
+    scene = core.build(case.to_core())
+    return CoreSetup(scene.initial_flow(scene.grid, scene.fluid), scene.grid, scene.settings, "time_step" if case.time_step is not None else "viscous_number")
 
 
 def problems(case: SettlingDiscCaseSpec) -> tuple[list[Problem], list[Problem]]:

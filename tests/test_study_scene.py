@@ -1,0 +1,82 @@
+"""``case_type: scene``: a user's own box, sides, discs and forcing schedule from YAML, run by ``mics-study run``
+and from Python with the same numbers; bad scenes are refused before any run with the key path."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from mics_core.cases import scene_case
+from mics_study.case_types.scene import SceneCaseSpec
+from mics_study.cli import app
+from mics_study.tables import read_table
+
+cli = CliRunner()
+
+TINY = {
+    "length": 0.01, "height": 0.01, "cells_x": 32, "cells_y": 32,
+    "sides": {"y_high": {"kind": "no_slip"}},
+    "fluid": {"density": 1000.0, "kinematic_viscosity": 1.0e-5, "gravity": [0.0, -9.81]},
+    "discs": [{"position": [0.004, 0.006], "diameter": 0.0025, "density": 1500.0},
+              {"position": [0.0065, 0.006], "diameter": 0.0025, "density": 1500.0, "motion": "held"}],
+    "release_time": 0.002,
+    "forcing": {"wall_velocity": {"y_high": {"profile": "ramp", "rate": 2.0, "final": 0.01}}},
+    "time_step": 2.0e-4, "duration": 0.006,
+}
+
+
+def _write(tmp_path: Path, case: dict, extra: str = "") -> Path:
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump({"name": "tiny_scene", "case_type": "scene", "case": case}) + extra)
+    return path
+
+
+def test_scene_runs_from_yaml_and_from_python_with_the_same_numbers(tmp_path):
+    spec = _write(tmp_path, TINY)
+    out = tmp_path / "run"
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = read_table(out / "tables" / "scene.parquet")
+    assert list(table["status"]) == ["done"]
+    row = table.iloc[0]
+    # the held disc stayed put until the release, then fell; the free disc fell from the start
+    assert row["release_time"] == pytest.approx(0.002)
+    assert row["final_y_0"] < 0.006 and row["final_y_1"] < 0.006
+    assert row["maximum_speed_0"] > row["maximum_speed_1"] > 0.0
+    series = read_table(out / "tables" / "time_series.parquet")
+    held = series[series["variable"] == "v_1"]
+    assert set(series["variable"]) >= {"x_0", "y_1", "force_y_0", "torque_1", "pressure_drop_x"}
+    assert np.all(held[held["time"] <= 0.002 + 1e-12]["value"] == 0.0)  # no motion before the release
+    case_dirs = list((out / "cases").iterdir())
+    with h5py.File(case_dirs[0] / "result.h5", "r") as f:
+        assert f["events"].attrs["release_time"] == pytest.approx(0.002)
+    # the same scene from Python
+    direct = scene_case.run(SceneCaseSpec.model_validate(TINY).to_core())
+    for name in ("final_x_0", "final_y_0", "final_y_1", "maximum_speed_0", "release_time"):
+        assert direct.statistics[name] == pytest.approx(row[name], rel=1e-12), name
+    assert cli.invoke(app, ["report", str(out)]).exit_code == 0
+    assert (out / "figures" / "scene_trajectories.png").exists()
+
+
+@pytest.mark.parametrize("change, path, reason", [
+    ({"sides": {"x_low": {"kind": "periodic"}}}, "case.sides.x_high.kind", "periodic sides come in pairs"),
+    ({"forcing": {"pressure_drop_x": {"profile": "constant", "value": 1.0}}}, "case.forcing.pressure_drop_x", "periodic x axis"),
+    ({"forcing": {"wall_velocity": {"x_low": {"profile": "constant", "value": 1.0}}}, "sides": {"x_low": {"kind": "free_slip"}}},
+     "case.forcing.wall_velocity.x_low", "needs a no-slip wall"),
+    ({"discs": [{"position": [0.0005, 0.005], "diameter": 0.0025, "density": 1500.0}]}, "case.discs[0].position", "from both sides"),
+    ({"discs": [{"position": [0.005, 0.005], "diameter": 0.0025, "density": 1500.0, "motion": "held"}], "release_time": None},
+     "case.release_time", "held discs need a release_time"),
+    ({"discs": [{"position": [0.005, 0.005], "diameter": 0.0005, "density": 1500.0}]}, "case.discs[0].diameter", "at least 4"),
+    ({"forcing": {"wall_velocity": {"y_high": {"profile": "wobble", "value": 1.0}}}}, "case.forcing.wall_velocity.y_high", "profile"),
+])
+def test_bad_scenes_are_refused_with_the_key_path(tmp_path, change, path, reason):
+    case = {**TINY, **change}
+    result = cli.invoke(app, ["validate", str(_write(tmp_path, case))])
+    assert result.exit_code == 2, result.output
+    assert path in result.output and reason in result.output, result.output
