@@ -59,6 +59,7 @@ span, SI units.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,10 +112,40 @@ class ConstraintReport:
     converged: bool
 
 
+class PhaseTimer:
+    """Wall time of the constrained step's phases, summed over steps (a profiling aid, off by default).
+
+    Set ``ConstraintWorkspace.timer`` (``CoupledWorkspace.constraint.timer``) to an instance to switch it on; with
+    ``None`` (the default) the step only tests ``timer is not None`` at each phase boundary. Each
+    :meth:`lap` charges the time since the previous lap (or :meth:`start`) to one phase of :data:`PHASES`.
+    """
+
+    PHASES = ("advection", "viscous", "constraint_setup", "pressure", "force", "dem", "geometry", "other")
+
+    def __init__(self) -> None:
+        self.totals = dict.fromkeys(self.PHASES, 0.0)
+        self._last = 0.0
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def lap(self, phase: str) -> None:
+        now = time.perf_counter()
+        self.totals[phase] += now - self._last
+        self._last = now
+
+    def reset(self) -> None:
+        self.totals = dict.fromkeys(self.PHASES, 0.0)
+
+
 class ConstraintWorkspace:
-    """Preallocated arrays of the constrained coupling for one grid and particle set."""
+    """Preallocated arrays of the constrained coupling for one grid and particle set.
+
+    ``timer``: a :class:`PhaseTimer` to profile the step's phases, or None (default, no timing).
+    """
 
     def __init__(self, grid: Grid, particles: ParticleSet) -> None:
+        self.timer: PhaseTimer | None = None
         nx, ny = grid.shape
         self.fraction = np.zeros((nx, ny))  # α_c
         self.wall_length = np.zeros((nx, ny))  # ℓ_c, disc boundary inside each cell [m]
@@ -232,6 +263,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         raise ValueError("the constrained coupling needs gravity in the particle equation "
                          "(gravity_placement: particle_equation); use coupling 'paper' for gravity on the grid")
     ws = workspace
+    timer = ws.timer
+    if timer is not None:
+        timer.start()
     fws = fluid_workspace
     fws.update(boundaries)
     dt = settings.time_step
@@ -243,9 +277,11 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     _face_fluid_fraction(ws.fraction, coverage.periodic, ws.face_fluid)
     fraction = ws.fraction
     _rigid_field(coverage, particles, ws.rigid)  # α R(Uⁿ)
+    if timer is not None:
+        timer.lap("constraint_setup")
 
     # A, V of the mixture velocity (predict() also fills the mixture β and faces, which we replace)
-    predict(state, grid, boundaries, fluid, settings, fws)
+    predict(state, grid, boundaries, fluid, settings, fws, timer)
     interior = (slice(None), slice(g, g + nx), slice(g, g + ny))
     u_n = state.velocity[interior].copy()
     mixture_density = grid.interior(state.density)
@@ -305,10 +341,14 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     change = 0.0
     converged = not mobile.any()
     contact_report = None
+    if timer is not None:
+        timer.lap("constraint_setup")
     while True:
         iterations += 1
         pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
                                settings.pressure, pressure_workspace)
+        if timer is not None:
+            timer.lap("pressure")
         outer_total += pr.outer_iterations
         inner_total += pr.inner_iterations
         # surface-force density on the body part: ρ_f A + ∇·τ + P
@@ -319,10 +359,14 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         ws.force_density += ws.centre_work
         ws.force_density -= friction_density
         fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
+        if timer is not None:
+            timer.lap("force")
         if not mobile.any():
             particles_result = particles
             contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque,
                                                dt, contact_parameters, grid, boundaries)
+            if timer is not None:
+                timer.lap("dem")
             break
         # DEM from the step-n state with this force
         candidate = start_particles.copy()
@@ -346,20 +390,28 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
             contact_state.first, contact_state.second = candidate_contacts.first, candidate_contacts.second
             contact_state.tangential_displacement = candidate_contacts.tangential_displacement
             contact_state.status = candidate_contacts.status
+            if timer is not None:
+                timer.lap("dem")
             break
         # quasi-Newton (Broyden) update of the trial velocity, then shift the faces by the change of interp(u*)
         x_next = ws.broyden.next(x_trial, residual, _initial_inverse(weight, mobile))
         _unpack(x_next, trial, radius, mobile)
+        if timer is not None:
+            timer.lap("dem")
         old_faces = ws.face_start.copy()
         new_faces = build_predictor(trial)
         state.face_velocity += new_faces - old_faces
         ws.face_start[...] = new_faces
+        if timer is not None:
+            timer.lap("constraint_setup")
 
     # centres, on the final predictor u*(U⁽ᴷ⁾): mean of the two faces' fluid pressure accelerations, each weighted
     # by the smaller of the face's and the cell's fluid fraction (module docstring, step 2)
     _pressure.pressure_face_acceleration(state.pressure, ws.fluid_beta, grid, boundaries, out=fws.face_pressure_acceleration)
     _centre_pressure_acceleration(fws.face_pressure_acceleration, ws.face_fluid, fraction, ws.centre_work)
     state.velocity[interior] = predicted[interior] + dt * ws.centre_work
+    if timer is not None:
+        timer.lap("other")
 
     # paper's eq. (15) from the same step, for comparison: Σ α σ ΔV (A + V + ā_p(mixture β))
     _pressure.face_coefficients(state.density, grid, boundaries, out=fws.beta)
@@ -367,6 +419,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     _pressure.centre_mean(ws.face_work, grid, out=fws.pressure_acceleration)
     acceleration = fws.advection + fws.viscous + fws.pressure_acceleration
     paper_force, paper_torque = _particles.fluid_force(coverage, particles, acceleration)
+    if timer is not None:
+        timer.lap("force")
 
     # particle update, then the geometry update that keeps the fluid part (step 5)
     if mobile.any():
@@ -396,6 +450,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         old_rigid_velocity = np.where(old_fraction > 0.0, body_part_old / np.where(old_fraction > 0, old_fraction, 1.0), 0.0)
     state.velocity[interior] = ws.rigid[interior] + fluid_part * keep + uncovered * old_rigid_velocity
     fws.ghosts.velocity.fill(state.velocity)
+    if timer is not None:
+        timer.lap("geometry")
 
     state.time += dt
     state.step += 1
@@ -403,6 +459,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     fluid_report = StepReport(state.step, state.time, outer_total, inner_total, pr.max_divergence, pr.converged,
                               cmax, finite)
     constraint = ConstraintReport(iterations, change, converged)
+    if timer is not None:
+        timer.lap("other")
     return (fluid_report, contact_report, fluid_force, fluid_torque, body_force, paper_force, paper_torque,
             constraint)
 

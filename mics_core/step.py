@@ -136,8 +136,10 @@ class FluidWorkspace:
 
 
 def predict(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid: FluidProperties,
-            settings: SolverSettings, ws: FluidWorkspace) -> None:
-    """docs/method.md §3 steps 1–2: A, V, u* (in ``ws.predicted``) and û⁰ (in ``state.face_velocity``)."""
+            settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:
+    """docs/method.md §3 steps 1–2: A, V, u* (in ``ws.predicted``) and û⁰ (in ``state.face_velocity``).
+
+    ``timer``: optional :class:`mics_core.rigid_constraint.PhaseTimer`, charged "advection" and "viscous"."""
     dt = settings.time_step
     g, nx, ny = GHOST, grid.nx, grid.ny
     vplan, splan = ws.ghosts.velocity, ws.ghosts.scalar
@@ -152,8 +154,12 @@ def predict(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid:
         ws.advection *= 0.5
     else:
         advection_rate(state.velocity, grid, vplan, dt, state.step % 2 == 0, ws.work, ws.advection)
+    if timer is not None:
+        timer.lap("advection")
     face_viscosity(state.viscosity, grid, ws.face_viscosity_averaging, ws.mu_face)
     viscous_rate(state.velocity, ws.mu_face, state.density, grid, ws.viscous)
+    if timer is not None:
+        timer.lap("viscous")
     predictor(state.velocity, ws.advection, ws.viscous, dt, g, nx, ny, ws.predicted)
     vplan.fill(ws.predicted)
     # step 2: faces, old pressure, body force at faces only
