@@ -420,6 +420,8 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
         arr = getattr(particles, name)
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             setattr(particles, name, np.ascontiguousarray(arr, dtype=np.float64))
+    if n and particles.fixed.all():
+        return _all_fixed(particles, contact_state, nsub, dt_s, tc, n)
     out = ck.advance_contacts(
         particles.position, particles.velocity, particles.angle, particles.angular_velocity,
         particles.radius, particles.mass, particles.inertia, np.ascontiguousarray(particles.fixed, dtype=np.bool_),
@@ -446,4 +448,29 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
         contact_torque=ang_impulse / time_step,
         contacts=contacts,
         rebuilds=int(rebuilds),
+    )
+
+
+def _all_fixed(particles: ParticleSet, contact_state: ContactState, nsub: int, dt_s: float, tc: float,
+               n: int) -> ContactReport:
+    """:func:`advance` when every particle is fixed, without the kernel and with its result: the candidate search
+    skips fixed–fixed pairs and fixed particles' walls, so no contact exists, nothing moves (v = ω = 0), the history
+    is emptied and the impulses are zero. Saves the sub-step loop in a held phase (every particle fixed)."""
+    particles.velocity[...] = 0.0
+    particles.angular_velocity[...] = 0.0
+    empty_index = np.zeros(0, dtype=np.int64)
+    contact_state.first, contact_state.second = empty_index, empty_index.copy()
+    contact_state.tangential_displacement, contact_state.status = np.zeros(0), empty_index.copy()
+    contacts = ContactList(empty_index.copy(), empty_index.copy(), empty_index.copy(), np.zeros(0), np.zeros(0),
+                           np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    return ContactReport(
+        substeps=int(nsub),
+        substep=dt_s,
+        contact_duration=tc,
+        active_contacts=0,
+        max_overlap_ratio=0.0,
+        contact_force=np.zeros((n, 2)),
+        contact_torque=np.zeros(n),
+        contacts=contacts,
+        rebuilds=0,
     )

@@ -263,7 +263,7 @@ def workspace_for(grid: Grid, boundaries: BoundaryConditions, preconditioner: Pr
 
 def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
             boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
-            workspace: PressureWorkspace | None = None) -> PressureReport:
+            workspace: PressureWorkspace | None = None, refresh_coefficients: bool = True) -> PressureReport:
     """C-HSMAC (eqs. 9–11): update ``face_velocity`` and ``pressure`` in place until max|div û| < D₀.
 
     Parameters
@@ -281,6 +281,11 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
         D₀, ε_φ, α, iteration limits, preconditioner.
     workspace : PressureWorkspace, optional
         Reused buffers; a cached one per (grid, boundary kinds, preconditioner) when omitted.
+    refresh_coefficients : bool
+        Re-discretise the operator (every multigrid level and the coarsest inverse) from ``beta`` (default).
+        False skips it: only for a workspace the caller owns whose last projection used this same ``beta``
+        (the held-particle step of :mod:`mics_core.rigid_constraint`); the result is then bit-for-bit that of a
+        refreshing call.
 
     Returns
     -------
@@ -296,5 +301,5 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
         int(settings.max_outer_iterations), int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps,
         h.level_offset, h.level_dims, h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor,
         h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs,
-        s.work, s.rhs, ws.phi, ws.divergence)
+        s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients))
     return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))

@@ -68,12 +68,15 @@ from . import contacts as _contacts
 from . import particles as _particles
 from . import pressure as _pressure
 from .boundary import BoundaryConditions
+from .ghosts import GhostPlans
 from .grid import GHOST, Grid
+from .kernels import constraint_kernels as _ckernels
 from .kernels import particle_kernels as _pkernels
+from .kernels import pressure_kernels as _prkernels
 from .kernels.fluid_kernels import courant_and_finite
 from .parameters import ContactParameters, FluidProperties, GravityPlacement, SolverSettings
 from .state import FlowState, ParticleSet
-from .step import FluidWorkspace, StepReport, predict
+from .step import FluidWorkspace, StepReport, predict, rates
 
 
 @dataclass(frozen=True)
@@ -142,10 +145,14 @@ class ConstraintWorkspace:
     """Preallocated arrays of the constrained coupling for one grid and particle set.
 
     ``timer``: a :class:`PhaseTimer` to profile the step's phases, or None (default, no timing).
+    ``hold_cache``: use the held-particle fast path when every particle is fixed (default True; False forces the
+    general iteration, for comparisons). The path's cached geometry lives in ``hold``.
     """
 
     def __init__(self, grid: Grid, particles: ParticleSet) -> None:
         self.timer: PhaseTimer | None = None
+        self.hold_cache = True
+        self.hold: HoldCache | None = None
         nx, ny = grid.shape
         self.fraction = np.zeros((nx, ny))  # α_c
         self.wall_length = np.zeros((nx, ny))  # ℓ_c, disc boundary inside each cell [m]
@@ -204,11 +211,18 @@ def _wall_friction_increment(velocity: np.ndarray, body_part: np.ndarray, fracti
     """
     if coefficient <= 0.0:
         return np.zeros_like(velocity)
+    factor, inside, safe = _wall_friction_factor(fraction, wall_length, viscosity, cell_volume, time_step, coefficient)
+    body_velocity = np.where(inside, body_part / safe, 0.0)
+    return factor * (velocity - body_velocity) * inside
+
+
+def _wall_friction_factor(fraction, wall_length, viscosity, cell_volume, time_step, coefficient):
+    """The geometry part of :func:`_wall_friction_increment`: F_c = −(1 − e^{−k_c Δt}), the mask χ_c of the cells
+    where the wall shear acts, and the fraction used in the division (0.5 outside the mask)."""
     inside = (fraction > 0.0) & (fraction < 1.0) & (wall_length > 0.0)
     safe = np.where(inside, fraction, 0.5)
     rate = np.where(inside, coefficient * viscosity * wall_length ** 2 / ((1.0 - safe) * cell_volume) ** 2, 0.0)
-    body_velocity = np.where(inside, body_part / safe, 0.0)
-    return -(1.0 - np.exp(-rate * time_step)) * (velocity - body_velocity) * inside
+    return -(1.0 - np.exp(-rate * time_step)), inside, safe
 
 
 def _centre_pressure_acceleration(face_acceleration: np.ndarray, face_fluid: np.ndarray, fraction: np.ndarray,
@@ -249,6 +263,190 @@ def _force_on_bodies(coverage, workspace, acceleration_density, particles):
     return force, torque
 
 
+class HoldCache:
+    """What a step with every particle fixed computes from the geometry alone, kept while nothing changes.
+
+    With all particles fixed the body velocity is known (U = 0: one projection, no body-velocity iteration) and the
+    particles never move, so the step-n geometry — α_c, the face fractions, the rigid field, the wall-shear factor and
+    mask, β̃ and its floored copy, the mixture β of eq. (15), and the multigrid operator built from β̃ — is the same
+    every step. It is rebuilt whenever :meth:`matches` fails: other positions, diameters or densities, other boundary
+    conditions, fluid, Δt, face interpolation, preconditioner or coupling settings, or a mixture ρ or μ on the grid that
+    is not the one the cache was built with. The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its
+    own (the shared one is re-discretised by every other projection), so its operator can be kept.
+    """
+
+    def __init__(self, state: FlowState, particles: ParticleSet, grid: Grid, boundaries: BoundaryConditions,
+                 fluid: FluidProperties, settings: SolverSettings, coverage: _particles.Coverage,
+                 coupling: CouplingSettings) -> None:
+        nx, ny = grid.shape
+        dt = settings.time_step
+        rho_f = fluid.density
+        self.position = particles.position.copy()
+        self.diameter = particles.diameter.copy()
+        self.particle_density = particles.density.copy()
+        self.boundaries = boundaries
+        self.fluid = fluid
+        self.time_step = dt
+        self.face_interpolation = settings.face_interpolation
+        self.preconditioner = settings.pressure.preconditioner
+        self.splitting = settings.advection_splitting
+        self.coupling = coupling
+        self.density = state.density.copy()
+        self.viscosity = state.viscosity.copy()
+        # ρ, μ as the general step's geometry update leaves them (the same positions): normally the grid's already
+        self.end_density = state.density.copy()
+        self.end_viscosity = state.viscosity.copy()
+        _particles.update_mixture_properties(coverage, particles, fluid, self.end_density, self.end_viscosity)
+        plans = GhostPlans(grid, boundaries)
+        plans.scalar.fill(self.end_density)
+        plans.scalar.fill(self.end_viscosity)
+        self.refresh_properties = not (np.array_equal(self.end_density, state.density)
+                                       and np.array_equal(self.end_viscosity, state.viscosity))
+
+        self.fraction = _particles.volume_fraction(coverage, out=np.zeros((nx, ny)))
+        self.face_fluid = _face_fluid_fraction(self.fraction, coverage.periodic, grid.new_face())
+        rigid = _rigid_field(coverage, particles, grid.new_vector())
+        self.rigid = np.ascontiguousarray(rigid[:, GHOST:GHOST + nx, GHOST:GHOST + ny])
+        wall_length = np.zeros((nx, ny))
+        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
+                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, wall_length)
+        wall_length *= _single_body_cells(coverage, boundaries)
+        if coupling.wall_friction > 0.0:
+            factor, inside, _ = _wall_friction_factor(self.fraction, wall_length, fluid.kinematic_viscosity,
+                                                      grid.cell_volume, dt, coupling.wall_friction)
+            self.friction_factor = np.ascontiguousarray(factor)
+            self.inside = inside.astype(np.float64)
+        else:
+            self.friction_factor = np.zeros((nx, ny))
+            self.inside = np.zeros((nx, ny))
+        fluid_density_field = grid.new_scalar()
+        fluid_density_field.fill(rho_f)
+        self.fluid_beta = _pressure.face_coefficients(fluid_density_field, grid, boundaries)
+        self.beta = self.fluid_beta * self.face_fluid
+        self.beta_solve = np.maximum(self.beta, coupling.coefficient_floor * self.fluid_beta)
+        self.ones_face = grid.new_face()
+        self.ones_face.fill(1.0)
+        self.mixture_beta = _pressure.face_coefficients(state.density, grid, boundaries)
+        self.body_force = _particles.submerged_weight(particles, rho_f, fluid.gravity)
+        self.codes = _pressure.side_codes(boundaries)
+        self.mean_gradient = _pressure.mean_pressure_gradient(grid, boundaries)
+        self.spacing = np.array([grid.dx, grid.dy])
+        self.pressure_workspace = _pressure.PressureWorkspace(grid, boundaries, settings.pressure.preconditioner)
+        self.operator_ready = False  # the own workspace's operator is built by the first projection
+        # per-step buffers
+        self.viscous_force = np.zeros((2, nx, ny))
+        self.friction_density = np.zeros((2, nx, ny))
+        self.acceleration = np.zeros((2, nx, ny))
+
+    def matches(self, state: FlowState, particles: ParticleSet, boundaries: BoundaryConditions, fluid: FluidProperties,
+                settings: SolverSettings, coupling: CouplingSettings) -> bool:
+        """Whether the cached geometry is that of this step (class docstring)."""
+        return ((boundaries is self.boundaries or boundaries == self.boundaries)
+                and settings.time_step == self.time_step
+                and settings.face_interpolation is self.face_interpolation
+                and settings.pressure.preconditioner is self.preconditioner
+                and settings.advection_splitting is self.splitting
+                and (coupling is self.coupling or coupling == self.coupling)
+                and (fluid is self.fluid or fluid == self.fluid)
+                and np.array_equal(particles.position, self.position)
+                and np.array_equal(particles.diameter, self.diameter)
+                and np.array_equal(particles.density, self.particle_density)
+                and np.array_equal(state.density, self.density)
+                and np.array_equal(state.viscosity, self.viscosity))
+
+
+def _face_acceleration(cache: HoldCache, grid: Grid, pressure: np.ndarray, beta: np.ndarray, out: np.ndarray) -> None:
+    """:func:`mics_core.pressure.pressure_face_acceleration` with the cached boundary codes and mean gradient."""
+    out.fill(0.0)
+    _prkernels.add_face_gradient(out, pressure, GHOST, beta, grid.nx, grid.ny, cache.spacing, cache.codes, -1.0)
+    _prkernels.add_face_constant(out, beta, grid.nx, grid.ny, cache.codes, cache.mean_gradient, 0.0)
+
+
+def _held_step(state, particles, contact_state, grid, boundaries, fluid, settings, contact_parameters, fws, coverage,
+               ws, coupling, timer):
+    """:func:`constrained_step` when every particle is fixed (``ConstraintWorkspace.hold_cache``).
+
+    The general step with U = 0 known: one projection, no body-velocity iteration, the geometry of
+    :class:`HoldCache` instead of recomputing it, no geometry update (nothing moves: ρ, μ, the coverage and the fluid
+    parts stay; the fully covered cells get the bodies' zero velocity). Same arithmetic in the same order as the
+    general step, so flow, pressure and forces are bit for bit those of the general step (tests/test_hold_phase.py).
+    """
+    cache = ws.hold
+    if cache is None or not cache.matches(state, particles, boundaries, fluid, settings, coupling):
+        cache = ws.hold = HoldCache(state, particles, grid, boundaries, fluid, settings, coverage, coupling)
+    dt = settings.time_step
+    rho_f = fluid.density
+    g, nx, ny = GHOST, grid.nx, grid.ny
+    if timer is not None:
+        timer.lap("constraint_setup")
+
+    rates(state, grid, settings, fws, timer)  # A, V of the mixture velocity
+    predicted = fws.predicted
+    _ckernels.held_predictor(state.velocity, fws.advection, fws.viscous, state.density, cache.fraction,
+                             cache.friction_factor, cache.inside, cache.rigid, rho_f, dt, g, nx, ny, predicted,
+                             cache.viscous_force, cache.friction_density)
+    fws.ghosts.velocity.fill(predicted)
+    _pressure.interpolate_to_faces(predicted, grid, boundaries, state.time + dt, settings.face_interpolation,
+                                   out=ws.face_work)
+    _face_acceleration(cache, grid, state.pressure, cache.beta_solve, fws.face_pressure_acceleration)
+    np.multiply(fws.face_pressure_acceleration, dt, out=state.face_velocity)
+    np.add(ws.face_work, state.face_velocity, out=state.face_velocity)
+    ws.broyden.start_step()
+    if timer is not None:
+        timer.lap("constraint_setup")
+
+    pr = _pressure.project(state.face_velocity, state.pressure, cache.beta_solve, grid, boundaries, dt,
+                           settings.pressure, cache.pressure_workspace, refresh_coefficients=not cache.operator_ready)
+    cache.operator_ready = True
+    if timer is not None:
+        timer.lap("pressure")
+
+    # surface-force density on the body part: ρ_f A + ∇·τ + P − wall-shear momentum
+    _face_acceleration(cache, grid, state.pressure, cache.ones_face, fws.face_pressure_acceleration)
+    _prkernels.centre_mean(fws.face_pressure_acceleration, nx, ny, ws.centre_work)
+    _ckernels.held_force_density(fws.advection, cache.viscous_force, ws.centre_work, cache.friction_density, rho_f,
+                                 ws.force_density)
+    fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
+    if timer is not None:
+        timer.lap("force")
+    body_force = cache.body_force.copy()
+    contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque, dt,
+                                       contact_parameters, grid, boundaries)
+    if timer is not None:
+        timer.lap("dem")
+
+    # centres (fluid pressure acceleration, as the general step) and the geometry update of fixed bodies
+    _face_acceleration(cache, grid, state.pressure, cache.fluid_beta, fws.face_pressure_acceleration)
+    _ckernels.held_centre_update(fws.face_pressure_acceleration, cache.face_fluid, cache.fraction, predicted, dt,
+                                 g, nx, ny, ws.centre_work, state.velocity)
+    fws.ghosts.velocity.fill(state.velocity)
+    if timer is not None:
+        timer.lap("geometry")
+
+    # paper's eq. (15) from the same step, for comparison (mixture β of the unchanged ρ)
+    fws.beta[...] = cache.mixture_beta
+    _face_acceleration(cache, grid, state.pressure, cache.mixture_beta, ws.face_work)
+    _prkernels.centre_mean(ws.face_work, nx, ny, fws.pressure_acceleration)
+    _ckernels.sum_three(fws.advection, fws.viscous, fws.pressure_acceleration, cache.acceleration)
+    paper_force, paper_torque = _particles.fluid_force(coverage, particles, cache.acceleration)
+    if timer is not None:
+        timer.lap("force")
+    if cache.refresh_properties:  # ρ, μ were not the coverage's: the general step's geometry update sets them
+        state.density[...] = cache.end_density
+        state.viscosity[...] = cache.end_viscosity
+
+    state.time += dt
+    state.step += 1
+    cmax, finite = courant_and_finite(state.velocity, state.pressure, g, nx, ny, dt / grid.dx, dt / grid.dy)
+    fluid_report = StepReport(state.step, state.time, pr.outer_iterations, pr.inner_iterations, pr.max_divergence,
+                              pr.converged, cmax, finite)
+    constraint = ConstraintReport(1, 0.0, True)
+    if timer is not None:
+        timer.lap("other")
+    return (fluid_report, contact_report, fluid_force, fluid_torque, body_force, paper_force, paper_torque,
+            constraint)
+
+
 def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _contacts.ContactState, grid: Grid,
                      boundaries: BoundaryConditions, fluid: FluidProperties, settings: SolverSettings,
                      contact_parameters: ContactParameters, fluid_workspace: FluidWorkspace,
@@ -268,6 +466,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         timer.start()
     fws = fluid_workspace
     fws.update(boundaries)
+    if ws.hold_cache and particles.count and particles.fixed.all():
+        return _held_step(state, particles, contact_state, grid, boundaries, fluid, settings, contact_parameters, fws,
+                          coverage, ws, coupling, timer)
     dt = settings.time_step
     rho_f = fluid.density
     g, nx, ny = GHOST, grid.nx, grid.ny

@@ -135,18 +135,16 @@ class FluidWorkspace:
         return self._pressure_ws
 
 
-def predict(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid: FluidProperties,
-            settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:
-    """docs/method.md §3 steps 1–2: A, V, u* (in ``ws.predicted``) and û⁰ (in ``state.face_velocity``).
+def rates(state: FlowState, grid: Grid, settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:
+    """The rates of docs/method.md §3 step 1: ghosts of u, ρ, μ filled, A(uⁿ) in ``ws.advection`` and V(uⁿ) in
+    ``ws.viscous`` (the first part of :func:`predict`; the constrained coupling forms its own predictor from them).
 
     ``timer``: optional :class:`mics_core.rigid_constraint.PhaseTimer`, charged "advection" and "viscous"."""
     dt = settings.time_step
-    g, nx, ny = GHOST, grid.nx, grid.ny
     vplan, splan = ws.ghosts.velocity, ws.ghosts.scalar
     vplan.fill(state.velocity)
     splan.fill(state.density)
     splan.fill(state.viscosity)
-    # step 1: predictor at centres (no pressure, no body force: CBP + balanced force)
     if settings.advection_splitting is AdvectionSplitting.SYMMETRIC:
         advection_rate(state.velocity, grid, vplan, dt, True, ws.work, ws.advection)
         advection_rate(state.velocity, grid, vplan, dt, False, ws.work, ws.advection_second)
@@ -160,6 +158,18 @@ def predict(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid:
     viscous_rate(state.velocity, ws.mu_face, state.density, grid, ws.viscous)
     if timer is not None:
         timer.lap("viscous")
+
+
+def predict(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid: FluidProperties,
+            settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:
+    """docs/method.md §3 steps 1–2: A, V, u* (in ``ws.predicted``) and û⁰ (in ``state.face_velocity``).
+
+    ``timer``: optional :class:`mics_core.rigid_constraint.PhaseTimer`, charged "advection" and "viscous"."""
+    dt = settings.time_step
+    g, nx, ny = GHOST, grid.nx, grid.ny
+    vplan = ws.ghosts.velocity
+    # step 1: predictor at centres (no pressure, no body force: CBP + balanced force)
+    rates(state, grid, settings, ws, timer)
     predictor(state.velocity, ws.advection, ws.viscous, dt, g, nx, ny, ws.predicted)
     vplan.fill(ws.predicted)
     # step 2: faces, old pressure, body force at faces only

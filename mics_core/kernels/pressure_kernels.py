@@ -262,8 +262,11 @@ def max_abs(a):
 def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
            solver_tolerance, tightening, max_outer, max_inner, kind, singular, sweeps,
            level_offset, level_dims, two_colour, neighbour, parent, slot_kind, factor, boundary_factor,
-           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div):
+           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div, refresh=True):
     """C-HSMAC (paper eqs. 9–11, docs/method.md §4.3), in place on ``face_velocity`` and ``pressure``.
+
+    ``refresh``: rebuild the operator on every level from ``beta`` first (default). False reuses the
+    coefficients already in the hierarchy arrays — valid only when they were built from this same ``beta``.
 
     for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
     Bi-CGSTAB to the relative tolerance α^k ε_φ; p ← p + φ; û ← û − Δt β_f δφ/δx|_f.
@@ -277,8 +280,9 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
     """
     n = nx * ny
     volume = spacing[0] * spacing[1]
-    update_coefficients(beta, nx, ny, spacing, slot_kind, kind, singular, level_offset, neighbour, parent,
-                        factor, boundary_factor, weight, boundary_weight, diagonal, inverse)
+    if refresh:
+        update_coefficients(beta, nx, ny, spacing, slot_kind, kind, singular, level_offset, neighbour, parent,
+                            factor, boundary_factor, weight, boundary_weight, diagonal, inverse)
     phi2 = phi.reshape((nx, ny))
     outer = 0
     inner = 0
