@@ -421,7 +421,7 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             setattr(particles, name, np.ascontiguousarray(arr, dtype=np.float64))
     if n and particles.fixed.all():
-        return _all_fixed(particles, contact_state, nsub, dt_s, tc, n)
+        return advance_all_fixed(particles, contact_state, nsub, dt_s, tc)
     out = ck.advance_contacts(
         particles.position, particles.velocity, particles.angle, particles.angular_velocity,
         particles.radius, particles.mass, particles.inertia, np.ascontiguousarray(particles.fixed, dtype=np.bool_),
@@ -451,11 +451,16 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
     )
 
 
-def _all_fixed(particles: ParticleSet, contact_state: ContactState, nsub: int, dt_s: float, tc: float,
-               n: int) -> ContactReport:
+def advance_all_fixed(particles: ParticleSet, contact_state: ContactState, nsub: int, dt_s: float,
+                      tc: float) -> ContactReport:
     """:func:`advance` when every particle is fixed, without the kernel and with its result: the candidate search
     skips fixed–fixed pairs and fixed particles' walls, so no contact exists, nothing moves (v = ω = 0), the history
-    is emptied and the impulses are zero. Saves the sub-step loop in a held phase (every particle fixed)."""
+    is emptied and the impulses are zero. Saves the sub-step loop in a held phase (every particle fixed).
+
+    ``nsub``, ``dt_s``, ``tc``: the sub-step count, sub-step and contact duration :func:`advance` reports (a caller
+    that has them from an earlier :func:`advance` of the same particles, Δt and parameters may call this directly).
+    """
+    n = particles.count
     particles.velocity[...] = 0.0
     particles.angular_velocity[...] = 0.0
     empty_index = np.zeros(0, dtype=np.int64)

@@ -74,7 +74,7 @@ from .kernels import constraint_kernels as _ckernels
 from .kernels import particle_kernels as _pkernels
 from .kernels import pressure_kernels as _prkernels
 from .kernels.fluid_kernels import courant_and_finite
-from .parameters import ContactParameters, FluidProperties, GravityPlacement, SolverSettings
+from .parameters import ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, SolverSettings
 from .state import FlowState, ParticleSet
 from .step import FluidWorkspace, StepReport, predict, rates
 
@@ -331,8 +331,12 @@ class HoldCache:
         self.codes = _pressure.side_codes(boundaries)
         self.mean_gradient = _pressure.mean_pressure_gradient(grid, boundaries)
         self.spacing = np.array([grid.dx, grid.dy])
+        self.inlet_speed, self.inlet_parabolic = _pressure._inlet_arrays(boundaries)
+        self.cubic = settings.face_interpolation is FaceInterpolation.CUBIC
         self.pressure_workspace = _pressure.PressureWorkspace(grid, boundaries, settings.pressure.preconditioner)
         self.operator_ready = False  # the own workspace's operator is built by the first projection
+        self.contact_parameters = None  # (parameters, (sub-steps, sub-step, contact duration)) of the last DEM call
+        self.contact_substeps = None
         # per-step buffers
         self.viscous_force = np.zeros((2, nx, ny))
         self.friction_density = np.zeros((2, nx, ny))
@@ -386,8 +390,8 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
                              cache.friction_factor, cache.inside, cache.rigid, rho_f, dt, g, nx, ny, predicted,
                              cache.viscous_force, cache.friction_density)
     fws.ghosts.velocity.fill(predicted)
-    _pressure.interpolate_to_faces(predicted, grid, boundaries, state.time + dt, settings.face_interpolation,
-                                   out=ws.face_work)
+    _prkernels.interpolate_to_faces(predicted, g, nx, ny, cache.codes, cache.inlet_speed, cache.inlet_parabolic,
+                                    cache.cubic, ws.face_work)
     _face_acceleration(cache, grid, state.pressure, cache.beta_solve, fws.face_pressure_acceleration)
     np.multiply(fws.face_pressure_acceleration, dt, out=state.face_velocity)
     np.add(ws.face_work, state.face_velocity, out=state.face_velocity)
@@ -410,8 +414,14 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     if timer is not None:
         timer.lap("force")
     body_force = cache.body_force.copy()
-    contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque, dt,
-                                       contact_parameters, grid, boundaries)
+    if cache.contact_parameters is contact_parameters or (cache.contact_parameters is not None
+                                                          and cache.contact_parameters == contact_parameters):
+        contact_report = _contacts.advance_all_fixed(particles, contact_state, *cache.contact_substeps)
+    else:  # the full call (argument checks) once; it takes the same all-fixed branch
+        contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque, dt,
+                                           contact_parameters, grid, boundaries)
+        cache.contact_parameters = contact_parameters
+        cache.contact_substeps = (contact_report.substeps, contact_report.substep, contact_report.contact_duration)
     if timer is not None:
         timer.lap("dem")
 
