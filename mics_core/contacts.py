@@ -420,7 +420,7 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
         arr = getattr(particles, name)
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             setattr(particles, name, np.ascontiguousarray(arr, dtype=np.float64))
-    if n and particles.fixed.all():
+    if _every_particle_fixed(particles):
         return advance_all_fixed(particles, contact_state, nsub, dt_s, tc)
     out = ck.advance_contacts(
         particles.position, particles.velocity, particles.angle, particles.angular_velocity,
@@ -449,6 +449,10 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
         contacts=contacts,
         rebuilds=int(rebuilds),
     )
+
+
+def _every_particle_fixed(particles: ParticleSet) -> bool:
+    return bool(particles.count) and bool(particles.fixed.all())
 
 
 def advance_all_fixed(particles: ParticleSet, contact_state: ContactState, nsub: int, dt_s: float,
