@@ -149,6 +149,12 @@ class CoupledSimulation:
         """True while some HELD disc has not been released."""
         return bool(self._held.any())
 
+    def place(self) -> None:
+        """Impose the particles again after their positions were changed by hand between steps (coverage, ρ, μ and
+        the rigid motion on the grid, docs/method.md §5)."""
+        self.workspace.coverage.update(self.particles)
+        place_particles(self.state, self.particles, self.fluid, self.workspace)
+
     def boundaries_at(self, time: float):
         """The boundary conditions the forcing gives at ``time`` [s]."""
         return self.forcing.boundaries(self.scene.boundaries, time)
