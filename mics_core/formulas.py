@@ -2,7 +2,7 @@
 
 Formulas that were written inline in several places (the core's cases and the study service's checks).
 The ones the core already had as functions stay where they are (e.g. the submerged weight, Galileo number,
-dimensionless grain size and critical Shields number in :mod:`mics_core.diagnostics`, the contact duration
+dimensionless grain size and critical Shields number in :mod:`mics_core.cases.incipient_diagnostics`, the contact duration
 in :mod:`mics_core.contacts`, the incipient case's pressure drop and time step in
 :mod:`mics_core.cases.incipient_motion`, the fixed cylinder's free-stream speed, time-step limits and step
 count in :mod:`mics_core.cases.fixed_cylinder`).
@@ -37,6 +37,12 @@ def keulegan_mean_velocity(friction_velocity: float, depth: float, roughness: fl
     """
     argument = 11.0 * depth / roughness
     return friction_velocity / karman * math.log(argument) if argument > 1.0 else math.inf
+
+
+def laminar_channel_velocity(pressure_gradient: float, height: float, dynamic_viscosity: float) -> float:
+    """u(H) = G H²/(2 μ) [m/s]: the steady laminar speed at the free-slip lid of a channel of height H [m] over a
+    no-slip floor, driven by the mean gradient G [Pa/m]; ``dynamic_viscosity`` μ in Pa s."""
+    return pressure_gradient * height * height / (2.0 * dynamic_viscosity)
 
 
 def courant_number(speed: float, time_step: float, spacing: float) -> float:

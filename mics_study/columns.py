@@ -30,7 +30,7 @@ IDENTITY_COLUMNS: dict[str, tuple[str, str, str]] = {
     "case_id": (STRING, "", "case id: sha256 of the canonical case JSON (16 hex digits)"),
     "status": (STRING, "", "done | failed | pending | running"),
     "attempts": ("int64", "1", "attempts made so far"),
-    "error_kind": (STRING, "", "diverged | settling_failed | error | timeout | crashed (failed cases)"),
+    "error_kind": (STRING, "", "diverged | settling_failed | not_steady | error | timeout | crashed (failed cases)"),
     "error_message": (STRING, "", "first line of the error of the last attempt"),
     "code_version": (STRING, "", "package version and git commit of the code that produced the result"),
     "elapsed_seconds": ("float64", "s", "wall-clock time of the solver call"),

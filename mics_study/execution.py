@@ -48,7 +48,7 @@ from .files import (CaseFiles, atomic_write_json, case_lock, case_state, fcntl, 
 SOLVER_REGISTRY: dict[str, str] = {name: entry.solver for name, entry in registry.CASE_TYPES.items()}
 """Case type → import reference of the single-run function (resolved lazily; from :mod:`mics_study.registry`)."""
 
-FAILURE_KINDS = ("diverged", "settling_failed", "error", "timeout", "crashed")
+FAILURE_KINDS = ("diverged", "settling_failed", "not_steady", "error", "timeout", "crashed")
 RETRIABLE_KINDS = ("timeout", "crashed")
 TRACEBACK_TAIL_LINES = 25
 PROGRESS_WRITE_INTERVAL = 2.0  # s between progress.json updates of a running case
@@ -148,6 +148,8 @@ def classify_exception(error: BaseException) -> str:
     names = {cls.__name__ for cls in type(error).__mro__}
     if "SettlingFailed" in names:
         return "settling_failed"
+    if "SteadinessNotReached" in names:
+        return "not_steady"
     if "SimulationDiverged" in names:
         return "diverged"
     return "error"

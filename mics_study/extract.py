@@ -77,8 +77,16 @@ STATISTIC_UNITS = {
     "onset_shields": "1",
     "gamma_samples": "1",
     "lag_C1_minus_D_normalised": "1",
+    "ratio_at_onset": "1",
+    "quasi_steady_shields_at_onset": "1",
+    "onset_wave_period": "1",
+    "hold_time_normalised": "1",
+    "hold_shields": "1",
+    "hold_stress_imbalance": "1",
+    "hold_flux_drift": "1",
 }
-"""Units of the statistics the core is expected to report; other keys pass through as 'unknown'."""
+"""Units of the statistics the core is expected to report (the onset statistics and the forcing protocol's,
+:data:`mics_core.cases.incipient_motion.PROTOCOL_STATISTICS`); other keys pass through as 'unknown'."""
 
 ONSET_FROM_SERIES = {
     "onset_reference_velocity": "reference_velocity",

@@ -269,13 +269,18 @@ def run_study(spec, *, directory: Path | None = None, source: str | None = None,
         return result
 
     if spec.study_type == "threshold_search":
-        swept = swept_paths(spec) + ["pressure_drop_ratio"]
+        swept = swept_paths(spec) + [spec.search.parameter]
 
         def execute_round(planned: list) -> dict[str, tuple[str, Any]]:
             _write_plan(directory, spec, list({**all_cases, **{c.case_id: c for c in planned}}.values()), swept)
             execute(planned, f"{spec.name} (bisection)")
-            return {case.case_id: (case_state(case_directory(directory, case.case_id)),
-                                   read_json(CaseFiles(case_directory(directory, case.case_id)).result)) for case in planned}
+            outcomes = {}
+            for case in planned:
+                files = CaseFiles(case_directory(directory, case.case_id))
+                error = (read_json(files.status) or {}).get("error") or {}
+                reason = f"{error.get('kind')}: {str(error.get('message', ''))[:200]}" if error else None
+                outcomes[case.case_id] = (case_state(files.directory), read_json(files.result), reason)
+            return outcomes
 
         def on_round(groups: list, planned: list) -> None:
             atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
@@ -377,12 +382,13 @@ def plan_study(spec, directory: Path | None = None) -> list[dict[str, Any]]:
         planned = []
         document = read_json(threshold_module.search_path(directory)) or {}
         for group in document.get("groups", []):
+            parameter = group.get("parameter", "pressure_drop_ratio")
             for run in group.get("runs", []):
-                planned.append(make_case(spec.case, spec.case_type, {**group["group"], "pressure_drop_ratio": run["pressure_drop_ratio"]}))
+                planned.append(make_case(spec.case, spec.case_type, {**group["group"], parameter: run.get("value", run.get(parameter))}))
         if not planned:
             for group in threshold_module.initial_groups(spec):
                 for ratio in group.pending_ratios():
-                    planned.append(make_case(spec.case, spec.case_type, {**group.group, "pressure_drop_ratio": ratio}))
+                    planned.append(make_case(spec.case, spec.case_type, {**group.group, group.parameter: ratio}))
     else:
         planned = expand_study(spec)
     rows = []

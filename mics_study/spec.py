@@ -161,20 +161,25 @@ class OutputSpec(BaseModel):
 
 
 class ThresholdSearchSpec(BaseModel):
-    """Bisection of the pressure-drop ratio for the smallest value with rolling onset (C1)."""
+    """Bisection of the forcing for the smallest value at which the grain moves (mics_study.threshold, docs/method.md §8d)."""
 
     model_config = _MODEL_CONFIG
 
-    lower: Number = Field(gt=0, description="Lower end of the initial bracket of r = ΔP/(ρ_s g d) [1]; expected not to roll.")
-    upper: Number = Field(gt=0, description="Upper end of the initial bracket [1]; expected to roll.")
-    tolerance: Number = Field(gt=0, description="Stop when the bracket is narrower than this [1, in r].")
-    horizon: Number = Field(gt=0, description="Rolling counts only if C1 happens within this time after the forcing starts [s].")
+    parameter: Literal["pressure_drop_ratio", "forcing.oscillation_amplitude"] = Field(
+        "pressure_drop_ratio", description="The bisected case parameter: r = ΔP/(ρ_s g d) (default) or the wave amplitude a [choice].")
+    lower: Number = Field(gt=0, description="Lower end of the initial bracket [1, in the parameter's unit]; expected not to move.")
+    upper: Number = Field(gt=0, description="Upper end of the initial bracket [1]; expected to move.")
+    tolerance: Number | None = Field(None, gt=0, description="Stop when the bracket is narrower than this [1, in the parameter]; null = relative_tolerance only.")
+    relative_tolerance: Number | None = Field(None, gt=0, lt=1, description="Stop when the bracket is narrower than this fraction of its upper end [1] (0.02: θ_c to 2 %); null = tolerance only.")
+    horizon: Number | None = Field(None, gt=0, description="Onset counts only within this time after the forcing starts (the release for hold_release) [s]; required except for hold_release, whose release window is the horizon.")
     max_runs: Integer = Field(30, ge=2, description="Largest number of runs per search group [1].")
 
     @model_validator(mode="after")
     def _ordered(self) -> "ThresholdSearchSpec":
         if self.upper <= self.lower:
             raise ValueError(f"the bracket is empty: upper ({self.upper}) must exceed lower ({self.lower})")
+        if self.tolerance is None and self.relative_tolerance is None:
+            raise ValueError("give tolerance (absolute) or relative_tolerance (fraction of the upper end), or both")
         return self
 
 
@@ -546,8 +551,9 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
             errors.append(Problem(f"{where}.path", f"'{axis.path}' is swept by more than one axis"))
             axes_ok = False
         seen.add(axis.path)
-        if study.study_type == "threshold_search" and axis.path == "pressure_drop_ratio":
-            errors.append(Problem(f"{where}.path", "a threshold search bisects pressure_drop_ratio itself; it cannot also be a sweep axis"))
+        searched = study.search.parameter if study.search is not None else "pressure_drop_ratio"
+        if study.study_type == "threshold_search" and axis.path == searched:
+            errors.append(Problem(f"{where}.path", f"a threshold search bisects {searched} itself; it cannot also be a sweep axis"))
             axes_ok = False
         for value_index, value in enumerate(axis.values):
             value_where = f"{where}.values[{value_index}]"
@@ -580,14 +586,21 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
             errors.append(Problem("search", "a threshold_search study needs a 'search' section (lower, upper, tolerance, horizon)"))
         else:
             case = study.case
-            if case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon:
+            protocol = case.forcing.protocol.value if hasattr(case, "forcing") else "impulsive"
+            if study.search.horizon is None and protocol != "hold_release":
+                errors.append(Problem("search.horizon", (
+                    f"a search with forcing.protocol '{protocol}' needs a horizon [s]: under that forcing the flow keeps changing, "
+                    f"so 'the grain moves' only means something within a stated time (hold_release needs none: its release window is the horizon)")))
+            if study.search.parameter == "forcing.oscillation_amplitude" and protocol != "oscillatory":
+                errors.append(Problem("search.parameter", f"searching the wave amplitude needs case.forcing.protocol 'oscillatory', got '{protocol}'"))
+            if study.search.horizon is not None and case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon and protocol != "hold_release":
                 errors.append(Problem("search.horizon", (
                     f"the horizon {_g(study.search.horizon)} s is longer than a run lasts "
                     f"(forcing_steps × time_step = {_g(case.forcing_steps * case.time_step)} s): onset after the end of a run cannot be seen")))
             for label, ratio in (("lower", study.search.lower), ("upper", study.search.upper)):
-                candidate = case_model.model_validate(set_path(base_values, "pressure_drop_ratio", ratio))
+                candidate = case_model.model_validate(set_path(base_values, study.search.parameter, ratio))
                 for problem in case_problems(candidate, force)[0]:
-                    errors.append(Problem(f"search.{label}", f"pressure_drop_ratio = {ratio!r}: {problem.path}: {problem.message}"))
+                    errors.append(Problem(f"search.{label}", f"{study.search.parameter} = {ratio!r}: {problem.path}: {problem.message}"))
     elif study.search is not None:
         errors.append(Problem("search", "a 'search' section only applies to study_type: threshold_search"))
     if errors or not axes_ok:

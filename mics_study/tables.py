@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -75,31 +76,85 @@ def parameter_columns(case_type: str = "incipient_motion") -> dict[str, tuple[st
 SEARCH_COLUMNS = {
     "group": (STRING, "", "swept values that define the search group (JSON)"),
     "status": (STRING, "", "converged | onset_at_lower | no_onset_at_upper | failed | max_runs | running"),
-    "lower": ("float64", "1", "largest pressure-drop ratio found without onset within the horizon"),
-    "upper": ("float64", "1", "smallest pressure-drop ratio found with onset within the horizon"),
+    "parameter": (STRING, "", "the bisected parameter (pressure_drop_ratio or forcing.oscillation_amplitude)"),
+    "criterion": (STRING, "", "left_pocket (hold_release: C1 and C2 within the release window) | onset_within_horizon (C1 within the horizon)"),
+    "lower": ("float64", "1", "largest value found at which the grain does not move (criterion)"),
+    "upper": ("float64", "1", "smallest value found at which the grain moves"),
     "width": ("float64", "1", "upper - lower"),
+    "relative_width": ("float64", "1", "(upper - lower) / upper"),
     "critical_ratio_estimate": ("float64", "1", "midpoint of the final bracket"),
-    "tolerance": ("float64", "1", "requested bracket width"),
-    "horizon": ("float64", "s", "onset counts only if t_C1 <= horizon"),
+    "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release)"),
+    "critical_shields_upper": ("float64", "1", "upper x s/(s-1) H/L"),
+    "critical_shields_estimate": ("float64", "1", "midpoint x s/(s-1) H/L"),
+    "tolerance": ("float64", "1", "requested bracket width (absolute)"),
+    "relative_tolerance": ("float64", "1", "requested bracket width as a fraction of the upper end"),
+    "horizon": ("float64", "s", "onset counts only within this time (NaN: the release window of hold_release)"),
     "runs": ("int64", "1", "runs made for this group"),
     "case_ids": (STRING, "", "case ids of the runs, in order (space separated)"),
-    "message": (STRING, "", "explanation when not converged"),
+    "message": (STRING, "", "explanation when not converged (a failed run's kind and message)"),
 }
 
 
 def threshold_search_frame(groups: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict]:
     rows = []
     for group in groups:
+        lower, upper = extract.as_float(group.get("lower")), extract.as_float(group.get("upper"))
+        factor = extract.as_float(group.get("shields_factor"))
+        if group.get("parameter", "pressure_drop_ratio") != "pressure_drop_ratio":
+            factor = float("nan")
         rows.append({"group": json.dumps(group.get("group", {}), sort_keys=True), "status": group.get("status"),
-                     "lower": group.get("lower"), "upper": group.get("upper"),
-                     "width": extract.as_float(group.get("upper")) - extract.as_float(group.get("lower")),
-                     "critical_ratio_estimate": 0.5 * (extract.as_float(group.get("upper")) + extract.as_float(group.get("lower"))),
-                     "tolerance": group.get("tolerance"), "horizon": group.get("horizon"), "runs": len(group.get("runs", [])),
+                     "parameter": group.get("parameter", "pressure_drop_ratio"), "criterion": group.get("criterion", "onset_within_horizon"),
+                     "lower": lower, "upper": upper, "width": upper - lower, "relative_width": (upper - lower) / upper,
+                     "critical_ratio_estimate": 0.5 * (upper + lower),
+                     "critical_shields_lower": lower * factor, "critical_shields_upper": upper * factor,
+                     "critical_shields_estimate": 0.5 * (upper + lower) * factor,
+                     "tolerance": group.get("tolerance"), "relative_tolerance": group.get("relative_tolerance"),
+                     "horizon": group.get("horizon"), "runs": len(group.get("runs", [])),
                      "case_ids": " ".join(run["case_id"] for run in group.get("runs", [])), "message": group.get("message")})
     frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(SEARCH_COLUMNS))
-    for name in ("lower", "upper", "tolerance", "horizon"):
+    for name in ("lower", "upper", "tolerance", "relative_tolerance", "horizon"):
         frame[name] = pd.to_numeric(frame[name], errors="coerce")
     return _apply_dtypes(frame, SEARCH_COLUMNS), dict(SEARCH_COLUMNS)
+
+
+THRESHOLD_CONVERGENCE_COLUMNS = {
+    "group": (STRING, "", "the search group without cells_per_diameter (JSON)"),
+    "quantity": (STRING, "", "critical_shields_estimate (or critical_ratio_estimate when no Shields factor applies)"),
+    **{name: ("float64", "1", f"Richardson/GCI: {name}") for name in (
+        "resolution_fine", "resolution_medium", "resolution_coarse", "value_fine", "value_medium", "value_coarse")},
+    "convergence": (STRING, "", "monotone | oscillatory | divergent | undetermined | insufficient | incomplete | exact"),
+    "observed_order": ("float64", "1", "observed order of convergence p"),
+    "extrapolated": ("float64", "1", "Richardson-extrapolated critical value"),
+    "gci_fine": ("float64", "1", "grid convergence index of the finest grid (relative, safety factor 1.25)"),
+    "uncertainty_fine": ("float64", "1", "GCI x |value_fine| (absolute)"),
+    "bracket_width_fine": ("float64", "1", "width of the finest grid's bracket, in the same unit: compare with the GCI band"),
+}
+
+
+def threshold_convergence_frame(search_frame: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """Grid convergence (GCI) of the critical value over ``cells_per_diameter``, per group of the other swept values;
+    only groups with three or more converged resolutions give a number."""
+    rows = []
+    parsed = [(json.loads(text), row) for text, row in zip(search_frame["group"], search_frame.to_dict("records"))]
+    buckets: dict[str, list] = {}
+    for group, row in parsed:
+        if "cells_per_diameter" not in group:
+            continue
+        rest = json.dumps({k: v for k, v in group.items() if k != "cells_per_diameter"}, sort_keys=True)
+        buckets.setdefault(rest, []).append((group["cells_per_diameter"], row))
+    for rest, members in buckets.items():
+        use_shields = all(math.isfinite(extract.as_float(row["critical_shields_estimate"])) for _, row in members)
+        quantity = "critical_shields_estimate" if use_shields else "critical_ratio_estimate"
+        done = [(n, row) for n, row in members if row["status"] == "converged"]
+        result = extract.grid_convergence([n for n, _ in done], [row[quantity] for _, row in done])
+        finest = max(done, key=lambda item: item[0])[1] if done else None
+        width = math.nan
+        if finest is not None:
+            width = finest["width"] * (extract.as_float(finest["critical_shields_estimate"]) / finest["critical_ratio_estimate"] if use_shields else 1.0)
+        rows.append({"group": rest, "quantity": quantity, **{k: result[k] for k in THRESHOLD_CONVERGENCE_COLUMNS if k in result},
+                     "bracket_width_fine": width})
+    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(THRESHOLD_CONVERGENCE_COLUMNS))
+    return _apply_dtypes(frame, THRESHOLD_CONVERGENCE_COLUMNS), dict(THRESHOLD_CONVERGENCE_COLUMNS)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -291,5 +346,9 @@ def build_tables(study_directory: str | Path, warnings: list[str] | None = None)
     if isinstance(search, dict):
         frame, columns = threshold_search_frame(search.get("groups", []))
         written["threshold_search"] = write_table(frame, columns, output / "threshold_search", formats, "threshold_search", extra)
+        if any("cells_per_diameter" in (group.get("group") or {}) for group in search.get("groups", [])):
+            frame, columns = threshold_convergence_frame(frame)
+            written["threshold_convergence"] = write_table(frame, columns, output / "threshold_convergence", formats,
+                                                           "threshold_convergence", extra)
     written[primary] = write_table(frame_primary, columns_primary, output / primary, formats, primary, primary_extra)
     return {primary: written.pop(primary), **written}

@@ -1,19 +1,25 @@
-"""Threshold search: bisect the pressure-drop ratio for the smallest value with rolling onset.
+"""Threshold search: bisect the forcing for the smallest value at which the grain moves (docs/method.md §8d).
 
-For every case of the sweep (the swept values define a *group*; pressure_drop_ratio itself is not
-swept), the search looks for the smallest r = ΔP/(ρ_s g d) at which rolling onset C1 happens within
-``horizon`` seconds of the forcing start ("rolls"):
+For every case of the sweep (the swept values define a *group*; the searched parameter itself is not swept)
+the search looks for the smallest value of ``search.parameter`` — the pressure-drop ratio r = ΔP/(ρ_s g d) by
+default, or the wave amplitude ``forcing.oscillation_amplitude`` — at which the grain moves:
 
-1. run r = lower and r = upper (both groups' endpoints run in parallel);
-   lower rolls → status ``onset_at_lower``; upper does not roll → ``no_onset_at_upper`` (no bracket);
-2. while upper − lower > tolerance: run the midpoint; it becomes the new upper if it rolls, else the
-   new lower (the midpoints of all active groups of one round run in parallel).
+* ``hold_release`` protocol (horizon-free): the released grain **leaves its pocket** — onset C1 *and* release C2
+  within the release window W (the run's length; ``horizon`` [s], if given, shortens it);
+* the other protocols: rolling onset C1 within ``horizon`` seconds of the forcing start (the threshold then
+  depends on the horizon: under a constant ΔP the flow keeps accelerating).
 
-Runs needed per group when it converges: 2 + ⌈log₂((upper − lower)/tolerance)⌉. Every run is an
-ordinary case directory named by its content hash, so an interrupted search resumes by running it
-again: the same midpoints are computed (the bisection is deterministic) and finished cases are
-reused. A failed run stops its group with status ``failed``. ``search.json`` in the study directory
-records every group's bracket and runs.
+1. run the bracket ends (every group's in parallel); the lower end moves → status ``onset_at_lower``; the upper
+   end does not → ``no_onset_at_upper`` (no bracket);
+2. while the bracket is wider than ``tolerance`` (absolute) or ``relative_tolerance`` × upper: run the midpoint;
+   it becomes the new upper end if the grain moves, else the new lower end.
+
+Runs per converging group: 2 + ⌈log₂(width/tolerance)⌉. Every run is an ordinary case directory named by its
+content hash, so an interrupted search resumes by running it again (the bisection is deterministic; finished
+cases are reused). A failed run (including a hold that never became steady, ``not_steady``) stops its group with
+status ``failed`` and the run's reason. With ``parameter: pressure_drop_ratio`` the bracket is also given as a
+Shields number, θ = r s/(s − 1) · H/L — exact for hold_release (steady bed stress ΔP H/L), the quasi-steady
+value otherwise. ``search.json`` in the study directory records every group's bracket and runs.
 """
 
 from __future__ import annotations
@@ -35,6 +41,21 @@ def expected_runs(lower: float, upper: float, tolerance: float) -> int:
     return 2 + (max(0, math.ceil(math.log2(width / tolerance) - 1e-12)) if width > tolerance else 0)
 
 
+LEFT_POCKET = "left_pocket"
+"""Criterion of hold_release: C1 and C2 within the release window (and within the horizon, if given)."""
+ONSET_WITHIN_HORIZON = "onset_within_horizon"
+"""Criterion of the other protocols: C1 within the horizon."""
+
+
+def moved(events: Mapping[str, Any], criterion: str, horizon: float | None) -> bool:
+    """Whether a finished run counts as "the grain moved" under ``criterion`` (module docstring)."""
+    t_c1, t_c2 = as_float(events.get("t_C1")), as_float(events.get("t_C2"))
+    limit = math.inf if horizon is None else horizon
+    if criterion == LEFT_POCKET:
+        return math.isfinite(t_c1) and math.isfinite(t_c2) and t_c2 <= limit
+    return rolled_within(events, limit)
+
+
 @dataclass
 class SearchGroup:
     """Bracket state of one search group."""
@@ -42,14 +63,24 @@ class SearchGroup:
     group: dict[str, Any]
     lower: float
     upper: float
-    tolerance: float
-    horizon: float
+    tolerance: float | None
+    horizon: float | None
     max_runs: int
+    parameter: str = "pressure_drop_ratio"
+    criterion: str = ONSET_WITHIN_HORIZON
+    relative_tolerance: float | None = None
+    shields_factor: float = math.nan
     status: str = "running"
     message: str | None = None
     runs: list[dict[str, Any]] = field(default_factory=list)
     lower_checked: bool = False
     upper_checked: bool = False
+
+    def converged(self) -> bool:
+        width = self.upper - self.lower
+        absolute = self.tolerance is not None and width <= self.tolerance
+        relative = self.relative_tolerance is not None and width <= self.relative_tolerance * self.upper
+        return absolute or relative
 
     def pending_ratios(self) -> list[float]:
         """Ratios to run in the next round (empty when the group is finished)."""
@@ -57,7 +88,7 @@ class SearchGroup:
             return []
         if not (self.lower_checked and self.upper_checked):
             return [r for r, checked in ((self.lower, self.lower_checked), (self.upper, self.upper_checked)) if not checked]
-        if self.upper - self.lower <= self.tolerance:
+        if self.converged():
             self.status = "converged"
             return []
         if len(self.runs) >= self.max_runs:
@@ -66,25 +97,27 @@ class SearchGroup:
             return []
         return [0.5 * (self.lower + self.upper)]
 
-    def record(self, ratio: float, case_id: str, state: str, result: Mapping[str, Any] | None) -> None:
+    def record(self, ratio: float, case_id: str, state: str, result: Mapping[str, Any] | None,
+               reason: str | None = None) -> None:
         events = (result or {}).get("events") or {}
-        rolled = rolled_within(events, self.horizon) if state == "done" else None
-        self.runs.append({"pressure_drop_ratio": ratio, "case_id": case_id, "state": state, "rolled": rolled,
-                          "t_C1": as_float(events.get("t_C1"))})
+        rolled = moved(events, self.criterion, self.horizon) if state == "done" else None
+        self.runs.append({"value": ratio, self.parameter: ratio, "case_id": case_id, "state": state, "rolled": rolled,
+                          "t_C1": as_float(events.get("t_C1")), "t_C2": as_float(events.get("t_C2"))})
         if state != "done":
             self.status = "failed"
-            self.message = f"run at pressure_drop_ratio = {ratio:.6g} ({case_id}) did not finish: {state}"
+            self.message = f"run at {self.parameter} = {ratio:.6g} ({case_id}) did not finish: {state}" + (f" ({reason})" if reason else "")
             return
         if not self.lower_checked and ratio == self.lower:
             self.lower_checked = True
             if rolled:
                 self.status = "onset_at_lower"
-                self.message = f"rolling onset already at the lower end r = {ratio:.6g}: lower the bracket"
+                self.message = f"the grain already moves at the lower end {self.parameter} = {ratio:.6g}: lower the bracket"
         elif not self.upper_checked and ratio == self.upper:
             self.upper_checked = True
             if not rolled and self.status == "running":
                 self.status = "no_onset_at_upper"
-                self.message = f"no rolling onset within {self.horizon:g} s at the upper end r = {ratio:.6g}: raise the bracket"
+                within = "its pocket within the release window" if self.criterion == LEFT_POCKET else f"rolling within {self.horizon:g} s"
+                self.message = f"no {'leaving ' if self.criterion == LEFT_POCKET else ''}{within} at the upper end {self.parameter} = {ratio:.6g}: raise the bracket"
         elif rolled:
             self.upper = ratio
         else:
@@ -92,14 +125,31 @@ class SearchGroup:
 
     def document(self) -> dict[str, Any]:
         return {"group": self.group, "status": self.status, "message": self.message, "lower": self.lower, "upper": self.upper,
-                "tolerance": self.tolerance, "horizon": self.horizon, "runs": self.runs}
+                "tolerance": self.tolerance, "relative_tolerance": self.relative_tolerance, "horizon": self.horizon,
+                "parameter": self.parameter, "criterion": self.criterion, "shields_factor": self.shields_factor,
+                "runs": self.runs}
+
+
+def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tuple[str, float]:
+    """The search criterion of a group's case (hold_release → left_pocket) and θ/r = s/(s − 1) H/L."""
+    planned = make_case(study.case, study.case_type, dict(assignment))
+    case = planned.case.model_dump(mode="json") if hasattr(planned.case, "model_dump") else dict(planned.case)
+    forcing = (case.get("forcing") or {}).get("protocol", "impulsive")
+    criterion = LEFT_POCKET if forcing == "hold_release" else ONSET_WITHIN_HORIZON
+    s = as_float(case.get("specific_gravity"))
+    factor = s / (s - 1.0) * as_float(case.get("domain_height")) / as_float(case.get("domain_length")) if s > 1.0 else math.nan
+    return criterion, factor
 
 
 def initial_groups(study: StudySpec) -> list[SearchGroup]:
     assert study.search is not None
     search = study.search
-    return [SearchGroup(assignment, search.lower, search.upper, search.tolerance, search.horizon, search.max_runs)
-            for assignment in combine_axes(study.sweep)]
+    groups = []
+    for assignment in combine_axes(study.sweep):
+        criterion, factor = _criterion_and_factor(study, assignment)
+        groups.append(SearchGroup(assignment, search.lower, search.upper, search.tolerance, search.horizon, search.max_runs,
+                                  search.parameter, criterion, search.relative_tolerance, factor))
+    return groups
 
 
 Execute = Callable[[list[PlannedCase]], Mapping[str, tuple[str, Mapping[str, Any] | None]]]
@@ -114,22 +164,23 @@ def run_threshold_search(study: StudySpec, execute: Execute,
         batch: list[tuple[SearchGroup, float, PlannedCase]] = []
         for group in groups:
             for ratio in group.pending_ratios():
-                planned = make_case(study.case, study.case_type, {**group.group, "pressure_drop_ratio": ratio})
+                planned = make_case(study.case, study.case_type, {**group.group, group.parameter: ratio})
                 batch.append((group, ratio, planned))
         if not batch:
             break
         unique = list({planned.case_id: planned for _, _, planned in batch}.values())
         outcomes = execute(unique)
         for group, ratio, planned in batch:
-            state, result = outcomes.get(planned.case_id, ("missing", None))
-            group.record(ratio, planned.case_id, state, result)
+            state, result, reason = (tuple(outcomes.get(planned.case_id, ("missing", None))) + (None,))[:3]
+            group.record(ratio, planned.case_id, state, result, reason)
         if on_round is not None:
             on_round(groups, unique)
     return groups
 
 
 def search_document(study: StudySpec, groups: list[SearchGroup]) -> dict[str, Any]:
-    return {"study": study.name, "parameter": "pressure_drop_ratio", "groups": [group.document() for group in groups]}
+    return {"study": study.name, "parameter": study.search.parameter if study.search else "pressure_drop_ratio",
+            "groups": [group.document() for group in groups]}
 
 
 def describe(groups: list[SearchGroup]) -> list[str]:
@@ -138,8 +189,13 @@ def describe(groups: list[SearchGroup]) -> list[str]:
     for group in groups:
         label = json.dumps(group.group, sort_keys=True) if group.group else "base case"
         if group.status == "converged":
-            lines.append(f"{label}: critical pressure-drop ratio in [{group.lower:.6g}, {group.upper:.6g}] "
-                         f"(width {group.upper - group.lower:.3g} ≤ {group.tolerance:g}) after {len(group.runs)} runs")
+            shields = ""
+            if group.parameter == "pressure_drop_ratio" and math.isfinite(group.shields_factor):
+                shields = f", θ_c in [{group.lower * group.shields_factor:.4g}, {group.upper * group.shields_factor:.4g}]"
+            name = {"pressure_drop_ratio": "pressure-drop ratio", "forcing.oscillation_amplitude": "wave amplitude"}.get(group.parameter, group.parameter)
+            lines.append(f"{label}: critical {name} in [{group.lower:.6g}, {group.upper:.6g}]{shields} "
+                         f"(width {group.upper - group.lower:.3g}, {100 * (group.upper - group.lower) / group.upper:.2g} % of the upper end; "
+                         f"criterion {group.criterion}) after {len(group.runs)} runs")
         else:
             lines.append(f"{label}: {group.status} after {len(group.runs)} runs — {group.message}")
     return lines

@@ -100,7 +100,7 @@ def test_valid_drag_study_passes(tmp_path):
         # Re 20, Δt = 0.2 s: U Δt/Δx = 0.4 but ν Δt/Δx² = 0.2
         (("duration: 20", "time_step: 0.2\n  duration: 20"), "case.time_step", "ν Δt/Δx² = 0.2 exceeds 0.1"),
         (("duration: 20", "viscous_number: 0.2\n  duration: 20"), "case.viscous_number", "κ = 0.2 exceeds 0.1"),
-        (("case_type: fixed_cylinder", "case_type: fixed_cylindre"), "case_type", "Input should be 'incipient_motion', 'fixed_cylinder', 'settling_disc' or 'walled_channel'"),
+        (("case_type: fixed_cylinder", "case_type: fixed_cylindre"), "case_type", "Input should be 'incipient_motion', 'fixed_cylinder', 'settling_disc', 'walled_channel' or 'scene'"),
         (("name: drag-good", "name: drag-good\nstudy_type: threshold_search\nsearch: {lower: 0.1, upper: 0.5, tolerance: 0.05, horizon: 0.2}"),
          "study_type", "only valid with case_type: incipient_motion"),
     ],

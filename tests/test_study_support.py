@@ -17,8 +17,9 @@ so tests can count solver invocations across processes. Variants (use as ``file.
 ``run`` (instant), ``run_slow`` (0.4 s), ``run_sleeping`` (60 s, for timeouts), ``run_diverging``
 (raises SimulationDiverged when r ≥ 1.5), and for the fault-injection tests ``run_timed``
 (MICS_FAKE_SECONDS, records ``overlap-*`` markers if two solvers run one case at once),
-``run_lingering`` (finishes, then outlives its timeout) and ``run_then_kill_study`` (SIGKILLs the
-study right after one case's result.json appears).
+``run_lingering`` (finishes, then outlives its timeout), ``run_then_kill_study`` (SIGKILLs the
+study right after one case's result.json appears) and ``run_not_steady`` (a hold that never becomes steady
+when r ≥ 1: raises a ``SteadinessNotReached``).
 """
 
 from __future__ import annotations
@@ -176,6 +177,19 @@ def run_diverging(case, output_path=None, progress=None):
         _marker(output_path, "start")
         raise SimulationDiverged(f"velocity not finite at step 137 (t = {137 * (case.time_step or 2e-4):.4g} s): "
                                  f"max|u|Δt/Δx = inf exceeds the limit 1")
+    return run(case, output_path, progress)
+
+
+class SteadinessNotReached(SimulationDiverged):
+    """Stand-in with the core's class name (the service classifies failures by class name)."""
+
+
+def run_not_steady(case, output_path=None, progress=None):
+    """Raises SteadinessNotReached (as the core's hold_release does) when r ≥ 1.0, else ``run``."""
+    if case.pressure_drop_ratio >= 1.0:
+        _marker(output_path, "start")
+        raise SteadinessNotReached("holding: the flow around the held grain is not steady after 40000 steps, "
+                                   "t = 8 s: stress imbalance 0.05 (tolerance 0.01)")
     return run(case, output_path, progress)
 
 

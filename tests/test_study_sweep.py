@@ -48,7 +48,9 @@ def _perturbed(path: str, info) -> object:
     if isinstance(value, int):
         return value + 1
     if isinstance(value, float):
-        return value * 0.9 if path != "specific_gravity" else 2.6
+        if path == "specific_gravity":
+            return 2.6
+        return value * 0.9 if value else 0.5  # a zero default (e.g. a wave amplitude) must change too
     if value is None:
         if path.endswith("coupling_scheme"):
             return "rigid_predictor"

@@ -94,3 +94,64 @@ def test_report_draws_the_study_figures(tmp_path):
 @pytest.mark.parametrize(("lower", "upper", "tolerance", "runs"), [(0.3, 2.0, 0.05, 8), (0.0, 1.0, 0.25, 4), (0.5, 0.6, 0.2, 2)])
 def test_expected_runs(lower, upper, tolerance, runs):
     assert expected_runs(lower, upper, tolerance) == runs
+
+
+HOLD_SEARCH = """
+name: hold_search
+study_type: threshold_search
+case:
+  forcing_steps: 1000
+  forcing: {{protocol: hold_release}}
+sweep:
+  axes:
+    - path: specific_gravity
+      values: [2.5, 2.65]
+search: {{lower: 0.3, upper: 2.0, relative_tolerance: 0.02}}
+execution: {{jobs: 2, isolation: inline}}
+output: {{directory: {directory}}}
+"""
+
+
+def test_horizon_free_search_brackets_the_known_threshold_to_the_relative_tolerance(tmp_path):
+    """hold_release: "moves" = C1 and C2 within the run (no horizon); the bracket closes to 2 % of its upper end
+    around the fake's exact threshold, and the Shields bracket is r s/(s − 1) H/L."""
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=directory)))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0, result.output
+    search = json.loads((directory / "search.json").read_text())
+    for group in search["groups"]:
+        case = IncipientMotionCase(specific_gravity=group["group"]["specific_gravity"], forcing_steps=1000)
+        duration = case.forcing_steps * case.time_step
+        exact = threshold_within(case, duration)  # the fake's C1 (and C2) exist iff C1 falls inside the run
+        assert group["criterion"] == "left_pocket" and group["status"] == "converged"
+        assert group["lower"] < exact <= group["upper"], (group["lower"], exact, group["upper"])
+        assert group["upper"] - group["lower"] <= 0.02 * group["upper"]
+    table = read_table(directory / "tables" / "threshold_search.parquet")
+    s = table["group"].map(lambda text: json.loads(text)["specific_gravity"])
+    factor = s / (s - 1.0) * 5.0 / 6.0
+    assert list(table["critical_shields_lower"]) == pytest.approx(list(table["lower"] * factor), rel=1e-12)
+    assert (table["relative_width"] <= 0.02).all()
+    assert "θ_c in [" in result.output
+
+
+def test_a_hold_that_never_becomes_steady_ends_its_group_with_the_reason(tmp_path):
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=directory)))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference('run_not_steady')}"])
+    assert result.exit_code == 1, result.output  # failed cases
+    table = read_table(directory / "tables" / "threshold_search.parquet")
+    assert set(table["status"]) == {"failed"}
+    assert all("not_steady: holding: the flow around the held grain is not steady" in message for message in table["message"])
+    assert table["lower"].notna().all() and table["upper"].notna().all()  # the bracket so far stays recorded
+    summary = read_table(directory / "tables" / "summary.parquet")
+    assert set(summary.loc[summary["status"] == "failed", "error_kind"]) == {"not_steady"}
+
+
+def test_search_without_a_horizon_is_refused_unless_hold_release(tmp_path):
+    spec = tmp_path / "search.yaml"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=tmp_path / "run")).replace("forcing: {protocol: hold_release}", "forcing: {protocol: ramp}"))
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2 and "search.horizon: a search with forcing.protocol 'ramp' needs a horizon" in result.output

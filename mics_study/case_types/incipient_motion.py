@@ -11,10 +11,13 @@ Physical cross-field checks (each problem one line with key path and reason):
 
   - free acceleration of the fluid by the mean pressure gradient over the whole forcing phase,
     U_acc = (ΔP/L) T / ρ_f with ΔP the core's pressure drop r ρ_s g d, L the domain length [m] and
-    T = forcing_steps·Δt (an upper bound of the bulk velocity: walls and particles only retard the flow), and
+    T = forcing_steps·Δt (hold_release: the longest hold plus the release window; an upper bound of the bulk
+    velocity: walls and particles only retard the flow; oscillatory: ΔP at the crest),
   - the rough-bed equilibrium velocity U_eq = (u_*/κ) ln(11 H/k_s) (Keulegan's depth-averaged log
     law, :func:`mics_core.formulas.keulegan_mean_velocity`), u_* = √((ΔP/L) H/ρ_f) from the momentum
-    balance of the channel (free-slip lid), κ = 0.41, k_s = K (the bed-disc diameter), H the domain height [m];
+    balance of the channel (free-slip lid), κ = 0.41, k_s = K (the bed-disc diameter), H the domain height [m], and
+  - the steady laminar speed at the free-slip lid, G H²/(2 μ) (:func:`mics_core.formulas.laminar_channel_velocity`;
+    an upper bound of the steady flow, which the bed only slows: the binding one for small grains in viscous fluids);
 
   Co = U Δt/Δx must be ≤ 1. This is an estimate of the bulk flow; the solver itself checks the real
   max|u|Δt/Δx every step and stops with :class:`SimulationDiverged` if it is exceeded.
@@ -45,7 +48,8 @@ from pydantic import BaseModel, Field
 
 from mics_core import formulas
 from mics_core.cases import incipient_motion as core
-from mics_core.cases.incipient_motion import IncipientMotionCase, OnsetRule, ReferenceVelocity, SettlingSettings, TIME_SERIES_UNITS
+from mics_core.cases.incipient_motion import (ForcingProtocol, ForcingSettings, IncipientMotionCase, OnsetRule, ReferenceVelocity,
+                                              SettlingSettings, TIME_SERIES_UNITS)
 from mics_core.contacts import contact_duration as core_contact_duration
 from mics_core.coupling import CouplingScheme
 from mics_core.parameters import GravityPlacement
@@ -60,6 +64,7 @@ from .base import CaseType, ReportContext, group_label, groups
 _CORE_CASE = IncipientMotionCase()
 _CORE_SETTLING = SettlingSettings()
 _CORE_ONSET = OnsetRule()
+_CORE_FORCING = ForcingSettings()
 
 KARMAN = 0.41
 """von Kármán constant κ used in the equilibrium-velocity estimate of the Courant check."""
@@ -95,6 +100,26 @@ class OnsetSpec(BaseModel):
         return OnsetRule(**dict(self))
 
 
+class ForcingSpec(BaseModel):
+    """The forcing protocol after settling (docs/method.md §8d); mirrors ``ForcingSettings``. Times in √(d/g)."""
+
+    model_config = MODEL_CONFIG
+
+    protocol: ForcingProtocol = Field(_CORE_FORCING.protocol, description="'impulsive' (the paper's: ΔP = r ρ_s g d from t = 0), 'ramp' (ΔP rising at ramp_rate, capped at r ρ_s g d), 'hold_release' (grain held until the flow is steady at r ρ_s g d, then released and watched for release_window) or 'oscillatory' (ΔP = ρ_s g d [r + a sin(2π t/T)]) [choice].")
+    ramp_rate: Number = Field(_CORE_FORCING.ramp_rate, gt=0, description="ramp: dr/dt of r = ΔP/(ρ_s g d) [1 per √(d/g)].")
+    oscillation_amplitude: Number = Field(_CORE_FORCING.oscillation_amplitude, ge=0, description="oscillatory: amplitude a of r [1].")
+    oscillation_period: Number = Field(_CORE_FORCING.oscillation_period, gt=0, description="oscillatory: period T [√(d/g)].")
+    release_window: Number = Field(_CORE_FORCING.release_window, gt=0, description="hold_release: how long the released grain is watched, W [√(d/g)].")
+    steadiness_window: Number = Field(_CORE_FORCING.steadiness_window, gt=0, description="hold_release: trailing window of the steadiness test [√(d/g)].")
+    stress_tolerance: Number = Field(_CORE_FORCING.stress_tolerance, gt=0, lt=1, description="hold_release: the bed stress must be within this fraction of ΔP H/L [1].")
+    flux_tolerance: Number = Field(_CORE_FORCING.flux_tolerance, gt=0, lt=1, description="hold_release: the flux may change by at most this fraction over the window [1].")
+    max_hold_time: Number = Field(_CORE_FORCING.max_hold_time, gt=0, description="hold_release: give up (failure 'not_steady') after holding this long [√(d/g)].")
+    check_interval: Integer = Field(_CORE_FORCING.check_interval, ge=1, description="hold_release: test steadiness every this many steps [1].")
+
+    def to_core(self) -> ForcingSettings:
+        return ForcingSettings(**dict(self))
+
+
 class IncipientMotionCaseSpec(BaseModel):
     """One incipient-motion run (docs/method.md §8); mirrors ``IncipientMotionCase`` with the same defaults."""
 
@@ -115,6 +140,7 @@ class IncipientMotionCaseSpec(BaseModel):
     pressure_drop_ratio: Number = Field(_CORE_CASE.pressure_drop_ratio, ge=0, description="Pressure-drop ratio r = ΔP/(ρ_s g d) [1] (paper 1.02), ρ_s the particle density.")
     time_step: Number | None = Field(_CORE_CASE.time_step, gt=0, description="Fixed time step Δt [s] (paper 2e-4); null = Courant-limited from courant_number.")
     courant_number: Number = Field(_CORE_CASE.courant_number, gt=0, le=1, description="Target max|u|Δt/Δx [1] when time_step is null.")
+    viscous_number: Number = Field(_CORE_CASE.viscous_number, gt=0, description="When time_step is null Δt is also at most κ Δx²/ν with this κ [1] (small grains, viscous fluids).")
     forcing_steps: Integer = Field(_CORE_CASE.forcing_steps, ge=1, description="Maximum number of forcing steps [1] (paper 2000).")
     gravity_placement: GravityPlacement = Field(_CORE_CASE.gravity_placement, description="Where the submerged weight acts: 'particle_equation' (default) or 'grid' [choice, docs/method.md §2].")
     reference_velocity: ReferenceVelocity = Field(_CORE_CASE.reference_velocity, description="U_ref of F_D*: 'centre_height' (default) or 'mean_over_height' [choice, docs/method.md §8].")
@@ -123,12 +149,13 @@ class IncipientMotionCaseSpec(BaseModel):
     pressure: PressureSpec = Field(default_factory=PressureSpec, description="Pressure solver settings (docs/method.md §4.3).")
     settling: SettlingSpec = Field(default_factory=SettlingSpec, description="Phase 1 settling settings.")
     onset: OnsetSpec = Field(default_factory=OnsetSpec, description="Event detection rule.")
+    forcing: ForcingSpec = Field(default_factory=ForcingSpec, description="Forcing protocol after settling (docs/method.md §8d).")
     snapshot_interval: Integer = Field(_CORE_CASE.snapshot_interval, ge=0, description="Write field snapshots every this many forcing steps [1]; 0 = none.")
 
     def to_core(self) -> IncipientMotionCase:
         """The core's frozen dataclass with the same values."""
         values = dict(self)
-        for name in ("contact", "pressure", "settling", "onset"):
+        for name in ("contact", "pressure", "settling", "onset", "forcing"):
             values[name] = values[name].to_core()
         return IncipientMotionCase(**values)
 
@@ -147,12 +174,19 @@ def courant_estimate(case: IncipientMotionCaseSpec) -> tuple[float, float]:
     pressure_drop = core.pressure_drop(core_case)
     length = case.domain_length * d
     height = case.domain_height * d
+    forcing = case.forcing
+    if forcing.protocol is ForcingProtocol.OSCILLATORY:
+        pressure_drop += forcing.oscillation_amplitude * case.specific_gravity * case.fluid_density * case.gravity * d
     gradient = pressure_drop / length
     duration = case.forcing_steps * time_step
+    if forcing.protocol is ForcingProtocol.HOLD_RELEASE:
+        scale = math.sqrt(d / case.gravity)
+        duration = (forcing.max_hold_time + forcing.release_window) * scale
     u_accelerated = gradient * duration / case.fluid_density
     u_star = formulas.friction_velocity(gradient, height, case.fluid_density)
     u_equilibrium = formulas.keulegan_mean_velocity(u_star, height, case.bed_diameter_ratio * d, KARMAN)
-    velocity = min(u_accelerated, u_equilibrium)
+    u_laminar = formulas.laminar_channel_velocity(gradient, height, case.fluid_density * case.kinematic_viscosity)
+    velocity = min(u_accelerated, u_equilibrium, u_laminar)
     spacing = d / case.cells_per_diameter
     return velocity * time_step / spacing, velocity
 
@@ -418,9 +452,59 @@ def convergence_frame(summary: pd.DataFrame, summary_columns: Mapping, swept: Se
 
 
 
+RAMP_COLUMNS = {
+    "group": (STRING, "", "the other swept values (JSON)"),
+    "rates": ("int64", "1", "ramp rates with rolling onset used in the fit"),
+    "smallest_rate": ("float64", "1 per sqrt(d/g)", "smallest ramp rate with onset"),
+    "shields_at_smallest_rate": ("float64", "1", "quasi-steady theta at onset, Delta P(t_C1) H/(L (rho_s - rho_f) g d), at the smallest rate"),
+    "zero_rate_shields": ("float64", "1", "theta at onset extrapolated linearly to zero rate (least squares over the rates)"),
+    "zero_rate_shields_standard_error": ("float64", "1", "standard error of the intercept (NaN with two rates)"),
+    "slope": ("float64", "sqrt(d/g)", "d theta_onset / d rate of the fit"),
+    "ratio_at_onset_zero_rate": ("float64", "1", "the same extrapolation for r = Delta P/(rho_s g d) at onset"),
+}
+
+
+def ramp_frame(summary: pd.DataFrame, swept: Sequence[str]) -> tuple[pd.DataFrame, dict]:
+    """θ at onset against the ramp rate, extrapolated to zero rate per group of the other swept values
+    (docs/method.md §8d): a straight-line least-squares fit θ_onset = θ₀ + b ṙ over the rates with onset."""
+    import json
+
+    keys = [key for key in swept if key not in ("forcing.ramp_rate", "pressure_drop_ratio")]
+    done = summary[(summary["status"] == "done") & summary["rolling_onset_reached"].fillna(False).astype(bool)]
+    rows = []
+    for label, group in (groups(done, keys) if len(done) else []):
+        rates = group["forcing.ramp_rate"].to_numpy(dtype=float)
+        theta = group["quasi_steady_shields_at_onset"].to_numpy(dtype=float)
+        ratio = group["ratio_at_onset"].to_numpy(dtype=float)
+        keep = np.isfinite(theta) & np.isfinite(rates)
+        rates, theta, ratio = rates[keep], theta[keep], ratio[keep]
+        row = {"group": json.dumps({key: group.iloc[0][key] for key in keys}, sort_keys=True, default=str), "rates": int(rates.size),
+               "smallest_rate": math.nan, "shields_at_smallest_rate": math.nan, "zero_rate_shields": math.nan,
+               "zero_rate_shields_standard_error": math.nan, "slope": math.nan, "ratio_at_onset_zero_rate": math.nan}
+        if rates.size:
+            k = int(np.argmin(rates))
+            row.update(smallest_rate=float(rates[k]), shields_at_smallest_rate=float(theta[k]))
+        if np.unique(rates).size >= 2:
+            design = np.column_stack([np.ones_like(rates), rates])
+            coefficients, residual, _, _ = np.linalg.lstsq(design, theta, rcond=None)
+            row.update(zero_rate_shields=float(coefficients[0]), slope=float(coefficients[1]),
+                       ratio_at_onset_zero_rate=float(np.linalg.lstsq(design, ratio, rcond=None)[0][0]))
+            if rates.size >= 3:
+                dof = rates.size - 2
+                sigma2 = float(np.sum((theta - design @ coefficients) ** 2)) / dof
+                covariance = sigma2 * np.linalg.inv(design.T @ design)
+                row["zero_rate_shields_standard_error"] = float(math.sqrt(covariance[0, 0]))
+        rows.append(row)
+    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(RAMP_COLUMNS))
+    return apply_dtypes(frame, RAMP_COLUMNS), dict(RAMP_COLUMNS)
+
+
 def extra_tables(summary: pd.DataFrame, summary_columns: Mapping, swept: Sequence[str]) -> dict[str, tuple[pd.DataFrame, dict]]:
-    """``onset`` and ``threshold`` where the pressure-drop ratio is swept, ``convergence`` where the resolution is."""
+    """``onset`` and ``threshold`` where the pressure-drop ratio is swept, ``convergence`` where the resolution is,
+    ``ramp`` where the ramp rate is."""
     tables: dict[str, tuple[pd.DataFrame, dict]] = {}
+    if "forcing.ramp_rate" in swept:
+        tables["ramp"] = ramp_frame(summary, swept)
     if "pressure_drop_ratio" in swept:
         onset, onset_columns = onset_frame(summary, summary_columns, swept)
         tables["onset"] = (onset, onset_columns)
