@@ -86,6 +86,11 @@ SEARCH_COLUMNS = {
     "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release)"),
     "critical_shields_upper": ("float64", "1", "upper x s/(s-1) H/L"),
     "critical_shields_estimate": ("float64", "1", "midpoint x s/(s-1) H/L"),
+    "protocol": (STRING, "", "forcing protocol of the group's cases"),
+    "grain_size": ("float64", "1", "dimensionless grain size D_gr = d (g (s - 1)/nu^2)^(1/3)"),
+    "domain_height": ("float64", "1", "channel height H over d (enters theta = r s/(s-1) H/L and the static model)"),
+    "soulsby_whitehouse": ("float64", "1", "critical Shields number of Soulsby & Whitehouse (1997) at D_gr"),
+    "static_pivot_shields": ("float64", "1", "static pivoting grain in the steady laminar profile at D_gr (docs/method.md §9.7)"),
     "tolerance": ("float64", "1", "requested bracket width (absolute)"),
     "relative_tolerance": ("float64", "1", "requested bracket width as a fraction of the upper end"),
     "horizon": ("float64", "s", "onset counts only within this time (NaN: the release window of hold_release)"),
@@ -95,14 +100,43 @@ SEARCH_COLUMNS = {
 }
 
 
-def threshold_search_frame(groups: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict]:
+def _grain_of(group: Mapping[str, Any], cases: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """Protocol, D_gr, H/d and K/d of a search group, from the case of its first run (or the search document)."""
+    from mics_core.cases.incipient_diagnostics import dimensionless_grain_size
+
+    for run in group.get("runs", []):
+        case = cases.get(run.get("case_id"))
+        if case:
+            s = extract.as_float(case.get("specific_gravity"))
+            size = float(dimensionless_grain_size(extract.as_float(case.get("particle_diameter")), s,
+                                                  extract.as_float(case.get("kinematic_viscosity")),
+                                                  extract.as_float(case.get("gravity")))) if s > 1.0 else math.nan
+            return {"protocol": (case.get("forcing") or {}).get("protocol", "impulsive"), "grain_size": size,
+                    "domain_height": extract.as_float(case.get("domain_height")),
+                    "bed_diameter_ratio": extract.as_float(case.get("bed_diameter_ratio"))}
+    return dict(group.get("grain") or {})
+
+
+def threshold_search_frame(groups: Sequence[Mapping[str, Any]], cases: Mapping[str, Mapping[str, Any]] | None = None
+                           ) -> tuple[pd.DataFrame, dict]:
+    """One row per search group (``cases``: case id → case values, for the grain's numbers)."""
     rows = []
     for group in groups:
         lower, upper = extract.as_float(group.get("lower")), extract.as_float(group.get("upper"))
         factor = extract.as_float(group.get("shields_factor"))
         if group.get("parameter", "pressure_drop_ratio") != "pressure_drop_ratio":
             factor = float("nan")
-        rows.append({"group": json.dumps(group.get("group", {}), sort_keys=True), "status": group.get("status"),
+        grain = _grain_of(group, cases or {})
+        size = extract.as_float(grain.get("grain_size"))
+        static = math.nan
+        if math.isfinite(size):
+            from mics_core.cases.incipient_diagnostics import static_pivot_shields
+
+            static = static_pivot_shields(size, extract.as_float(grain.get("domain_height")), extract.as_float(grain.get("bed_diameter_ratio")))
+        rows.append({"protocol": grain.get("protocol"), "grain_size": size, "domain_height": extract.as_float(grain.get("domain_height")),
+                     "soulsby_whitehouse": float(extract.soulsby_whitehouse(size)) if math.isfinite(size) else math.nan,
+                     "static_pivot_shields": static,
+                     "group": json.dumps(group.get("group", {}), sort_keys=True), "status": group.get("status"),
                      "parameter": group.get("parameter", "pressure_drop_ratio"), "criterion": group.get("criterion", "onset_within_horizon"),
                      "lower": lower, "upper": upper, "width": upper - lower, "relative_width": (upper - lower) / upper,
                      "critical_ratio_estimate": 0.5 * (upper + lower),
@@ -344,11 +378,20 @@ def build_tables(study_directory: str | Path, warnings: list[str] | None = None)
         written[name] = write_table(frame, columns, output / name, formats, name, extra)
     search = read_json(study_directory / "search.json")
     if isinstance(search, dict):
-        frame, columns = threshold_search_frame(search.get("groups", []))
+        cases = {record["case_id"]: record.get("case") or {} for record in records}
+        frame, columns = threshold_search_frame(search.get("groups", []), cases)
         written["threshold_search"] = write_table(frame, columns, output / "threshold_search", formats, "threshold_search", extra)
         if any("cells_per_diameter" in (group.get("group") or {}) for group in search.get("groups", [])):
             frame, columns = threshold_convergence_frame(frame)
             written["threshold_convergence"] = write_table(frame, columns, output / "threshold_convergence", formats,
                                                            "threshold_convergence", extra)
     written[primary] = write_table(frame_primary, columns_primary, output / primary, formats, primary, primary_extra)
+    # A table this build did not write is left from an earlier plan of the directory (another sweep or study):
+    # removed, so that report and readers never mix it with the current study.
+    for units in sorted(output.glob("*.units.json")):
+        name = units.name.removesuffix(".units.json")
+        if name not in written:
+            for stale in (units, output / f"{name}.parquet", output / f"{name}.csv"):
+                stale.unlink(missing_ok=True)
+            warnings.append(f"removed the table {name}, left from an earlier plan of this study directory")
     return {primary: written.pop(primary), **written}

@@ -1,37 +1,34 @@
-# Threshold study: the paper's incipient-motion case (Ushijima et al., docs/method.md §8) swept over the
-# pressure-drop ratio, the grain (diameter and specific gravity, zipped as two grains) and the
-# resolution (three values, for a Richardson/GCI estimate of the onset time).
-# 4 ratios × 2 grains × 3 resolutions = 24 cases, sized for a few minutes on 2 cores. The ratios
-# bracket the rolling threshold for the 0.4 s forcing horizon: at r = 0.15 the disc stays in its
-# pocket for all 2000 steps, at r = 0.25 it rolls after ≈ 9 √(d/g). (The flow keeps accelerating
-# under a constant ΔP, so the threshold depends on the horizon: studies/threshold_search.yaml finds
-# r ≈ 0.41–0.43 for 0.15 s.)
+# Main job: the horizon-free critical Shields number of two grains (docs/method.md §8d).
+#
+# Protocol hold_release: each grain settles in still water, is held where it settled while the flow develops
+# at ΔP = r ρ_s g d until it is steady (bed stress within 1 % of ΔP H/L, flux drifting < 1 % over 5 √(d/g)),
+# then released and watched for W = 10 √(d/g). It "leaves its pocket" when onset C1 and release C2 both fall in
+# that window. In the steady state the bed stress is exactly ΔP H/L, so θ = r s/(s − 1) H/L needs no fit.
+# The search bisects r per grain until the bracket is within 2 % of its upper end.
+#
+# Grains: d = 1 cm discs of s = 2.5 in two viscous fluids (ν = 1e-3 and 4e-4 m²/s: dimensionless grain sizes
+# D_gr = 2.45 and 4.5), 8 cells per d, the paper's pocket and channel. Viscous fluids keep the flow laminar and
+# steady within ≈ 70 √(d/g); the paper's water case (D_gr ≈ 245) never becomes steady in this channel.
 #   mics-study run studies/threshold.yaml && mics-study report runs/threshold
 name: threshold
-description: Onset of rolling against the forcing, grain and resolution.
+study_type: threshold_search
+description: Horizon-free critical Shields number (hold_release) for two grains.
 case:
-  time_step: 2.0e-4             # Δt [s] (paper)
-  forcing_steps: 2000           # the paper's 2000 steps (0.4 s); runs stop after release (C2) + margin
-  settling:
-    max_time: 0.3               # [s]
+  time_step: null               # Δt = min(C Δx/√(ΔP/ρ_f), κ Δx²/ν) [s]
+  forcing:
+    protocol: hold_release
+    release_window: 10.0        # W [√(d/g)]
 sweep:
-  mode: product
   axes:
-    - path: pressure_drop_ratio # r = ΔP/(ρ_s g d) [1]; paper 1.02
-      values: [0.15, 0.25, 0.5, 1.02]
-    - path: particle_diameter   # d [m]
-      values: [0.01, 0.008]
-      group: grain
-    - path: specific_gravity    # s [1]: gravel 2.5, quartz 2.65
-      values: [2.5, 2.65]
-      group: grain
-    - path: cells_per_diameter  # d/Δx
-      values: [8, 12, 16]
+    - path: kinematic_viscosity # ν [m²/s]
+      values: [1.0e-3, 4.0e-4]
+search:
+  lower: 0.03                   # r = ΔP/(ρ_s g d) [1]: expected to stay
+  upper: 0.15                   # [1]: expected to leave the pocket
+  relative_tolerance: 0.02      # θ_c to 2 %
 execution:
   jobs: 2
-  backend: loky
   timeout: 900                  # [s] per case
-  retries: 1                    # after a timeout or crash only
 output:
   formats: [parquet, csv]
   time_series: true

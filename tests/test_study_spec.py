@@ -179,6 +179,8 @@ def test_standalone_case_yaml_loads_to_the_core_dataclass(tmp_path):
 
 def test_shipped_studies_are_valid():
     root = Path(__file__).resolve().parent.parent / "studies"
-    for name in ("quick.yaml", "threshold.yaml", "threshold_search.yaml"):
+    names = sorted(path.name for path in root.glob("*.yaml"))
+    assert {"quick.yaml", "threshold.yaml", "threshold_search.yaml", "scene.yaml"} <= set(names)
+    for name in names:
         loaded = spec_module.load_study(root / name)
         assert loaded.spec.name == name.removesuffix(".yaml")

@@ -198,12 +198,19 @@ def contact_duration(case: IncipientMotionCaseSpec) -> float:
 
 
 def case_size(case: IncipientMotionCaseSpec) -> CaseSize:
-    """(L N)(H N) cells; forcing_steps plus at most settling.max_time/Δt settling steps."""
+    """(L N)(H N) cells; forcing_steps (hold_release: the longest hold plus the release window) plus at most
+    settling.max_time/Δt settling steps."""
     n = case.cells_per_diameter
     cells = round(case.domain_length * n) * round(case.domain_height * n)
     time_step = resolved_time_step(case)
-    settling = math.ceil(case.settling.max_time / time_step) if time_step > 0 and math.isfinite(time_step) else 0
-    return CaseSize(int(cells), int(case.forcing_steps + settling))
+    if not (time_step > 0 and math.isfinite(time_step)):
+        return CaseSize(int(cells), int(case.forcing_steps))
+    settling = math.ceil(case.settling.max_time / time_step)
+    forcing = case.forcing_steps
+    if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE:
+        scale = math.sqrt(case.particle_diameter / case.gravity)
+        forcing = math.ceil((case.forcing.max_hold_time + case.forcing.release_window) * scale / time_step)
+    return CaseSize(int(cells), int(forcing + settling))
 
 
 def core_setup(case: IncipientMotionCaseSpec) -> CoreSetup:
@@ -519,8 +526,59 @@ def extra_tables(summary: pd.DataFrame, summary_columns: Mapping, swept: Sequenc
 # ----------------------------------------------------------------------------------------------
 
 
+def threshold_figures(context: ReportContext) -> None:
+    """From a threshold search: shields_curve.png (θ_c with its bracket against D_gr, Soulsby–Whitehouse and the
+    static pivoting-grain model) and, where the release window or the wave period is swept, θ_c (or the critical
+    amplitude) against it (threshold_window.png, threshold_waves.png)."""
+    import json
+
+    from mics_core.cases.incipient_diagnostics import static_pivot_shields
+
+    table = context.read("threshold_search")
+    done = table[(table["status"] == "converged") & np.isfinite(table["critical_shields_estimate"].to_numpy(float))]
+    if len(done):
+        figure, axis = context.plt.subplots(figsize=(6.4, 4.4))
+        sizes = done["grain_size"].to_numpy(float)
+        grid = np.logspace(np.log10(max(0.3 * np.nanmin(sizes), 0.1)), np.log10(3.0 * np.nanmax(sizes)), 200)
+        axis.loglog(grid, soulsby_whitehouse(grid), "k-", label="Soulsby & Whitehouse (1997)")
+        for height in sorted(set(done["domain_height"].dropna())):
+            axis.loglog(grid, static_pivot_shields(grid, float(height)), "k--", lw=0.9,
+                        label=f"static pivot, laminar steady profile, H = {height:g} d (docs/method.md §9.7)")
+        estimate = done["critical_shields_estimate"].to_numpy(float)
+        half = 0.5 * (done["critical_shields_upper"].to_numpy(float) - done["critical_shields_lower"].to_numpy(float))
+        axis.errorbar(sizes, estimate, yerr=half, fmt="o", color="C3", capsize=3,
+                      label=f"θ_c, {done['protocol'].iloc[0]} (bracket)")
+        axis.set_xlabel("dimensionless grain size D_gr [1]")
+        axis.set_ylabel("critical Shields number θ_c [1]")
+        axis.set_title("2-D disc pocket: horizon-free threshold")
+        axis.legend(fontsize=7)
+        context.save(figure, "shields_curve.png")
+    for key, name, label in (("forcing.release_window", "threshold_window.png", "release window W [√(d/g)]"),
+                             ("forcing.oscillation_period", "threshold_waves.png", "wave period T [√(d/g)]")):
+        values = table["group"].map(lambda text: json.loads(text).get(key))
+        chosen = table[values.notna() & (table["status"] == "converged")]
+        if not len(chosen):
+            continue
+        x = values[chosen.index].to_numpy(float)
+        shields = np.isfinite(chosen["critical_shields_estimate"].to_numpy(float)).all()
+        column = "critical_shields" if shields else "critical_ratio"
+        middle = chosen[f"{column}_estimate"].to_numpy(float)
+        low = chosen["critical_shields_lower"].to_numpy(float) if shields else chosen["lower"].to_numpy(float)
+        high = chosen["critical_shields_upper"].to_numpy(float) if shields else chosen["upper"].to_numpy(float)
+        order = np.argsort(x)
+        figure, axis = context.plt.subplots(figsize=(6.4, 4.4))
+        axis.errorbar(x[order], middle[order], yerr=[middle[order] - low[order], high[order] - middle[order]], fmt="o-", capsize=3)
+        axis.set_xlabel(label)
+        axis.set_ylabel("critical Shields number θ_c [1]" if shields else f"critical {chosen['parameter'].iloc[0]} [1]")
+        axis.set_title("Threshold bracket per group")
+        context.save(figure, name)
+
+
 def figures(context: ReportContext) -> None:
-    """onset_time.png, critical_shields.png, gamma.png and (resolution swept) convergence.png."""
+    """onset_time.png, critical_shields.png, gamma.png and (resolution swept) convergence.png; the threshold-search
+    figures of :func:`threshold_figures` when the study is a search."""
+    if context.has_table("threshold_search"):
+        threshold_figures(context)
     summary = context.read("summary")
     swept = [path for path in context.plan.get("swept", []) if path != "pressure_drop_ratio"]
     done = summary[summary["status"] == "done"].sort_values("pressure_drop_ratio")

@@ -1,0 +1,25 @@
+# The critical-Shields curve of the 2-D disc pocket (docs/method.md §8d, §9.7): the hold_release θ_c of d = 1 cm,
+# s = 2.5 discs in fluids of ν = 5e-3 … 1.5e-4 m²/s, i.e. D_gr = 0.84, 1.9, 3.9 and 8.7 (a decade), 8 cells per d.
+# mics-study report draws θ_c(D_gr) with Soulsby–Whitehouse and the static pivoting-grain model.
+# courant_number 0.02: the laminar flow of the least viscous fluid reaches ≈ 1.6 m/s at the lid.
+#   mics-study run studies/shields_curve.yaml && mics-study report runs/shields_curve   (≈ 30 min on 2 cores)
+name: shields_curve
+study_type: threshold_search
+description: Horizon-free critical Shields number against the dimensionless grain size.
+case:
+  time_step: null               # [s]
+  courant_number: 0.02          # [1]
+  forcing:
+    protocol: hold_release
+    max_hold_time: 600.0        # [√(d/g)]
+sweep:
+  axes:
+    - path: kinematic_viscosity # ν [m²/s]
+      values: [5.0e-3, 1.5e-3, 5.0e-4, 1.5e-4]
+search:
+  lower: 0.02
+  upper: 0.4
+  relative_tolerance: 0.02
+execution:
+  jobs: 2
+  timeout: 3600

@@ -1,0 +1,75 @@
+"""Tables of the horizon-free threshold work: GCI of θ_c over resolution, ramp extrapolation to zero rate, and
+tables left from an earlier plan of a study directory (removed, not mixed with the current study)."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from mics_study.case_types.incipient_motion import ramp_frame
+from mics_study.cli import app
+from mics_study.tables import threshold_convergence_frame
+
+from test_study_support import fake_reference
+
+cli = CliRunner()
+
+
+def test_gci_of_the_critical_shields_number_recovers_a_second_order_limit():
+    """θ_c(N) = 0.1 + 0.4/N² at N = 8, 12, 16: Richardson gives 0.1 and order 2; a group with two resolutions
+    only says 'insufficient'."""
+    rows = []
+    for grain, resolutions in (("a", (8, 12, 16)), ("b", (8, 12))):
+        for n in resolutions:
+            theta = 0.1 + 0.4 / n**2
+            rows.append({"group": json.dumps({"cells_per_diameter": n, "grain": grain}, sort_keys=True), "status": "converged",
+                         "critical_shields_estimate": theta, "critical_ratio_estimate": theta / 1.39, "width": 0.001})
+    frame, columns = threshold_convergence_frame(pd.DataFrame(rows))
+    a = frame[frame["group"] == json.dumps({"grain": "a"})].iloc[0]
+    assert a["quantity"] == "critical_shields_estimate" and a["convergence"] == "monotone"
+    assert a["extrapolated"] == pytest.approx(0.1, rel=1e-9) and a["observed_order"] == pytest.approx(2.0, rel=1e-9)
+    assert a["bracket_width_fine"] == pytest.approx(0.001 * 1.39)
+    b = frame[frame["group"] == json.dumps({"grain": "b"})].iloc[0]
+    assert b["convergence"] == "insufficient" and np.isnan(b["extrapolated"])
+    assert set(columns) == set(frame.columns)
+
+
+def test_ramp_extrapolation_to_zero_rate():
+    rates = np.array([0.001, 0.002, 0.004, 0.008])
+    summary = pd.DataFrame({"status": "done", "rolling_onset_reached": True, "forcing.ramp_rate": rates,
+                            "specific_gravity": 2.5, "quasi_steady_shields_at_onset": 0.15 + 3.0 * rates,
+                            "ratio_at_onset": (0.15 + 3.0 * rates) / 1.39})
+    frame, _ = ramp_frame(summary, ["forcing.ramp_rate"])
+    row = frame.iloc[0]
+    assert row["rates"] == 4 and row["smallest_rate"] == 0.001
+    assert row["zero_rate_shields"] == pytest.approx(0.15, rel=1e-12) and row["slope"] == pytest.approx(3.0, rel=1e-9)
+    assert row["zero_rate_shields_standard_error"] == pytest.approx(0.0, abs=1e-12)
+    assert row["ratio_at_onset_zero_rate"] == pytest.approx(0.15 / 1.39, rel=1e-12)
+    one = ramp_frame(summary.iloc[:1], ["forcing.ramp_rate"])[0].iloc[0]
+    assert one["rates"] == 1 and np.isnan(one["zero_rate_shields"])  # one rate cannot be extrapolated
+
+
+def test_a_table_left_from_an_earlier_plan_is_removed(tmp_path):
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text(textwrap.dedent(f"""
+    name: sweep
+    case: {{forcing_steps: 300}}
+    sweep:
+      axes:
+        - {{path: pressure_drop_ratio, values: [0.8, 1.2]}}
+    execution: {{jobs: 1, isolation: inline}}
+    output: {{directory: {tmp_path / 'run'}}}
+    """))
+    assert cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"]).exit_code == 0
+    tables = tmp_path / "run" / "tables"
+    (tables / "convergence.units.json").write_text(json.dumps({"table": "convergence", "columns": []}))
+    (tables / "convergence.csv").write_text("# stale\n")
+    result = cli.invoke(app, ["tables", str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    assert "removed the table convergence, left from an earlier plan" in result.output
+    assert not (tables / "convergence.csv").exists() and (tables / "summary.csv").exists()
