@@ -15,7 +15,7 @@ import math
 
 def disc_area(diameter: float) -> float:
     """A = π d²/4 [m²] (per metre of span: the volume of a disc), ``diameter`` d in m."""
-    return 0.25 * math.pi * diameter * diameter
+    return 0.25 * math.pi * diameter**2
 
 
 def disc_mass(density: float, diameter: float) -> float:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .formulas import disc_area
 from .grid import Grid
 
 
@@ -127,7 +128,7 @@ class ParticleSet:
     @property
     def area(self) -> np.ndarray:
         """πd²/4 [m²] (volume per metre of span)."""
-        return 0.25 * np.pi * self.diameter**2
+        return disc_area(self.diameter)
 
     @property
     def mass(self) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..boundary import BoundaryConditions
 from ..coupled_simulation import CoupledSimulation
 from ..coupling import CouplingScheme, advection_splitting_for
 from ..forcing import Forcing
+from ..formulas import disc_area
 from ..grid import Grid
 from ..parameters import FluidProperties, PressureSettings, SolverSettings
 from ..scene import Disc, Motion, Scene
@@ -109,6 +110,6 @@ def first_step(case: AcceleratedDiscCase) -> ImpulsiveResponse:
     uncovered[coverage.cell_index[entries, 0], coverage.cell_index[entries, 1]] = False
     a = float(grid.interior(simulation.state.velocity)[0][uncovered].mean()) / case.time_step
     b = float(particles.velocity[0, 0]) / case.time_step
-    scale = fluid.density * math.pi * d * d / 4.0 * a
+    scale = fluid.density * disc_area(d) * a
     return ImpulsiveResponse(a, b, b / a, float(report.forces.fluid_force[0, 0]) / scale,
                              float(report.momentum_exchange_force[0, 0]) / scale)

@@ -64,6 +64,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..formulas import disc_area
 from ..grid import GHOST, Grid
 
 __all__ = [
@@ -115,7 +116,7 @@ def submerged_weight(diameter, particle_density, fluid_density, gravity=9.8):
     gravity : float
         |g| [m/s²].
     """
-    return (np.asarray(particle_density) - fluid_density) * gravity * 0.25 * np.pi * np.asarray(diameter) ** 2
+    return (np.asarray(particle_density) - fluid_density) * gravity * disc_area(np.asarray(diameter))
 
 
 def time_scale(diameter, gravity=9.8):

@@ -335,7 +335,7 @@ def build(case: IncipientMotionCase) -> IncipientMotionSetup:
     fixed = np.concatenate([np.ones(case.bed_particles, dtype=bool), [False]])
     particles = ParticleSet.from_discs(positions, diameters, density, fixed)
 
-    weight = (density - case.fluid_density) * case.gravity * 0.25 * math.pi * d**2
+    weight = float(_diag.submerged_weight(d, density, case.fluid_density, case.gravity))
     return IncipientMotionSetup(
         grid=grid,
         settling_boundaries=settling,
@@ -348,8 +348,8 @@ def build(case: IncipientMotionCase) -> IncipientMotionSetup:
         time_step=time_step(case),
         pressure_drop=drop,
         submerged_weight=weight,
-        time_scale=math.sqrt(d / case.gravity),
-        velocity_scale=math.sqrt(case.gravity * d),
+        time_scale=_diag.time_scale(d, case.gravity),
+        velocity_scale=_diag.velocity_scale(d, case.gravity),
     )
 
 

@@ -24,6 +24,7 @@ from ..coupling import CouplingScheme, advection_splitting_for
 from ..grid import Grid
 from ..parameters import FluidProperties, PressureSettings, SolverSettings
 from ..scene import Disc, Scene
+from .incipient_diagnostics import particle_reynolds, velocity_scale as velocity_scale_of
 
 PUBLISHED_MAXIMUM_REYNOLDS = 17.3
 """Re_max = d max|v|/ν of the benchmark, ≈ 17.3 (Glowinski et al. 2001; Wan & Turek 2006) [1]."""
@@ -101,7 +102,7 @@ def build(case: SettlingDiscCase) -> Scene:
     grid = Grid(round(nx), round(ny), case.width, case.height)
     walls = BoundaryConditions(Side.no_slip(), Side.no_slip(), Side.no_slip(), Side.no_slip())
     centre = (case.release[0] + case.start_offset[0] * h, case.release[1] + case.start_offset[1] * h)
-    velocity_scale = math.sqrt(abs(case.fluid.gravity[1]) * case.diameter)
+    velocity_scale = velocity_scale_of(case.diameter, abs(case.fluid.gravity[1]))
     settings = SolverSettings(time_step=case.resolved_time_step(),
                               pressure=PressureSettings(divergence_tolerance=1e-6 * velocity_scale / h),
                               advection_splitting=advection_splitting_for(case.coupling_scheme))
@@ -132,7 +133,7 @@ def run(case: SettlingDiscCase) -> SettlingDiscResult:
     position = np.column_stack([rows["position_x"], rows["position_y"]])
     spin = rows["angular_velocity"]
     speed = np.hypot(velocity[:, 0], velocity[:, 1])
-    reynolds = case.diameter * speed / case.fluid.kinematic_viscosity
+    reynolds = particle_reynolds(speed, case.diameter, case.fluid.kinematic_viscosity)
     k = int(np.argmax(reynolds))
     moving = speed > 0.1 * speed.max()
     return SettlingDiscResult(
