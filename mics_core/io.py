@@ -595,6 +595,13 @@ class RunWriter:
             group.attrs[name] = _attribute_value(value)
 
     # -- finishing --------------------------------------------------------------------------
+    def finish(self, series: Mapping[str, np.ndarray], events: Mapping[str, float], statistics) -> Path:
+        """Store the time series, events and statistics, then :meth:`close` (atomic rename). Returns the final path."""
+        self.write_time_series(series)
+        self.write_events(events)
+        self.write_statistics(statistics)
+        return self.close()
+
     def close(self) -> Path:
         """Finish: side files first, then the atomic rename of the HDF5 file. Returns the final path."""
         if self.file is None:

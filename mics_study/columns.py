@@ -149,3 +149,37 @@ def json_pairs(values: Mapping[str, Any]) -> dict[str, Any]:
     import json
 
     return {key: json.dumps(value) if isinstance(value, (list, tuple)) else value for key, value in values.items()}
+
+
+def benchmark_columns(model: type[BaseModel], statistics: Mapping[str, tuple[str, str]],
+                      derived: Mapping[str, tuple[str, str]]) -> dict[str, tuple[str, str, str]]:
+    """Columns of a benchmark case type's one-row-per-case table: identity, the model's parameters, the run's
+    statistics and the derived comparison with the published values (``benchmark_set_up`` a boolean)."""
+    columns = dict(IDENTITY_COLUMNS)
+    columns["error_kind"] = (STRING, "", "diverged | error | timeout | crashed (failed cases)")
+    columns["steps"] = ("Int64", "1", "time steps of the run")
+    columns.update(parameter_columns(model))
+    for name, (unit, description) in statistics.items():
+        columns[name] = ("float64", unit, description)
+    for name, (unit, description) in derived.items():
+        columns[name] = ("bool" if name == "benchmark_set_up" else "float64", unit, description)
+    return columns
+
+
+def benchmark_frame(records: Sequence[Mapping[str, Any]], model: type[BaseModel], statistics: Mapping[str, tuple[str, str]],
+                    derived: Mapping[str, tuple[str, str]], derive) -> tuple[pd.DataFrame, dict]:
+    """One row per case of a benchmark case type; ``derive(case_model, statistics)`` recomputes the comparison
+    from the case (so failed cases get it too)."""
+    columns = benchmark_columns(model, statistics, derived)
+    rows = []
+    for record in records:
+        case = record.get("case") or {}
+        result = record.get("result") or {}
+        row = identity_row(record)
+        row.update(json_pairs(flatten(case)))
+        values = {name: extract.as_float((result.get("statistics") or {}).get(name)) for name in statistics}
+        row.update(values)
+        row.update(derive(model.model_validate(case), values))
+        rows.append(row)
+    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(columns))
+    return apply_dtypes(frame, columns), columns

@@ -18,7 +18,6 @@ ratios of a 12 d box to four digits). Results are per metre of span, SI units.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

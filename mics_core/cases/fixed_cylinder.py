@@ -75,7 +75,6 @@ from ..coupled_simulation import CoupledSimulation, Recorder
 from ..coupling import advection_splitting_for, CouplingScheme
 from ..grid import GHOST, Grid
 from ..parameters import FluidProperties, PressureSettings, SolverSettings
-from ..particles import rigid_momentum_exchange
 from ..scene import GivenFlow, Scene, discs_from
 from ..state import FlowState, ParticleSet
 

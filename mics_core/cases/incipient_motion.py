@@ -599,10 +599,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
         statistics = _diag.onset_statistics(series, events, setup.time_scale).as_dict()
         statistics.update(protocol_statistics(case, setup, series, events, hold))
         if snapshot_writer is not None:
-            snapshot_writer.write_time_series(series)
-            snapshot_writer.write_events(events)
-            snapshot_writer.write_statistics(statistics)
-            snapshot_writer.close()
+            snapshot_writer.finish(series, events, statistics)
     except BaseException:
         if snapshot_writer is not None:
             snapshot_writer.abort()

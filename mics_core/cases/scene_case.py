@@ -147,10 +147,7 @@ def run(case: SceneCase, output_path: str | Path | None = None, progress: Progre
         events = {"release_time": simulation.events.get("release", math.nan)}
         statistics = _statistics(series, count, events)
         if writer is not None:
-            writer.write_time_series(series)
-            writer.write_events(events)
-            writer.write_statistics(statistics)
-            writer.close()
+            writer.finish(series, events, statistics)
     except BaseException:
         if writer is not None:
             writer.abort()

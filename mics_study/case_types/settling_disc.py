@@ -35,7 +35,7 @@ from mics_core.cases.settling_disc import PUBLISHED_MAXIMUM_REYNOLDS, SettlingDi
 from mics_core.coupling import CouplingScheme
 from mics_core.parameters import FluidProperties
 
-from ..columns import IDENTITY_COLUMNS, STRING, apply_dtypes, flatten, identity_row, json_pairs, long_frame, parameter_columns
+from ..columns import STRING, benchmark_columns, benchmark_frame, long_frame
 from ..extract import as_float
 from ..models import MODEL_CONFIG, CaseSize, CoreSetup, Integer, Number, Problem, format_number as _g
 from .base import CaseType, ReportContext, groups
@@ -201,32 +201,12 @@ def derived(case: SettlingDiscCaseSpec, statistics: Mapping[str, Any]) -> dict[s
 
 
 def settling_columns() -> dict[str, tuple[str, str, str]]:
-    columns = dict(IDENTITY_COLUMNS)
-    columns["error_kind"] = (STRING, "", "diverged | error | timeout | crashed (failed cases)")
-    columns["steps"] = ("Int64", "1", "time steps of the run")
-    columns.update(parameter_columns(SettlingDiscCaseSpec))
-    for name, (unit, description) in STATISTICS.items():
-        columns[name] = ("float64", unit, description)
-    for name, (unit, description) in DERIVED.items():
-        columns[name] = ("bool" if name == "benchmark_set_up" else "float64", unit, description)
-    return columns
+    return benchmark_columns(SettlingDiscCaseSpec, STATISTICS, DERIVED)
 
 
 def settling_frame(records: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict]:
     """One row per settling case (recomputes ``derived`` from the case: also for failed cases)."""
-    columns = settling_columns()
-    rows = []
-    for record_ in records:
-        case = record_.get("case") or {}
-        result = record_.get("result") or {}
-        row = identity_row(record_)
-        row.update(json_pairs(flatten(case)))
-        statistics = {name: as_float((result.get("statistics") or {}).get(name)) for name in STATISTICS}
-        row.update(statistics)
-        row.update(derived(SettlingDiscCaseSpec.model_validate(case), statistics))
-        rows.append(row)
-    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(columns))
-    return apply_dtypes(frame, columns), columns
+    return benchmark_frame(records, SettlingDiscCaseSpec, STATISTICS, DERIVED, derived)
 
 
 TIME_SERIES_COLUMNS = {

@@ -34,7 +34,7 @@ from mics_core.coupling import CouplingScheme
 from mics_core.parameters import FluidProperties
 
 from .. import extract
-from ..columns import IDENTITY_COLUMNS, STRING, apply_dtypes, flatten, identity_row, json_pairs, parameter_columns
+from ..columns import benchmark_columns, benchmark_frame
 from ..models import MODEL_CONFIG, CaseSize, CoreSetup, Integer, Number, Problem, PressureSpec, format_number as _g
 from . import fixed_cylinder as held_cylinder
 from .base import CaseType, ReportContext, groups, relative_gap_to_range
@@ -193,32 +193,12 @@ def derived(case: WalledChannelCaseSpec, statistics: Mapping[str, Any]) -> dict[
 
 
 def channel_columns() -> dict[str, tuple[str, str, str]]:
-    columns = dict(IDENTITY_COLUMNS)
-    columns["error_kind"] = (STRING, "", "diverged | error | timeout | crashed (failed cases)")
-    columns["steps"] = ("Int64", "1", "time steps of the run")
-    columns.update(parameter_columns(WalledChannelCaseSpec))
-    for name, (unit, description) in STATISTICS.items():
-        columns[name] = ("float64", unit, description)
-    for name, (unit, description) in DERIVED.items():
-        columns[name] = ("bool" if name == "benchmark_set_up" else "float64", unit, description)
-    return columns
+    return benchmark_columns(WalledChannelCaseSpec, STATISTICS, DERIVED)
 
 
 def channel_frame(records: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, dict]:
     """One row per walled-channel case (derived recomputed from the case: also for failed cases)."""
-    columns = channel_columns()
-    rows = []
-    for record_ in records:
-        case = record_.get("case") or {}
-        result = record_.get("result") or {}
-        row = identity_row(record_)
-        row.update(json_pairs(flatten(case)))
-        statistics = {name: extract.as_float((result.get("statistics") or {}).get(name)) for name in STATISTICS}
-        row.update(statistics)
-        row.update(derived(WalledChannelCaseSpec.model_validate(case), statistics))
-        rows.append(row)
-    frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(columns))
-    return apply_dtypes(frame, columns), columns
+    return benchmark_frame(records, WalledChannelCaseSpec, STATISTICS, DERIVED, derived)
 
 
 def figures(context: ReportContext) -> None:
