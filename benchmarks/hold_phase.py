@@ -28,13 +28,13 @@ Printed
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
 
 from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene  # noqa: E402
 from mics_core.coupled_simulation import CoupledSimulation  # noqa: E402
@@ -52,8 +52,6 @@ class Run:
     forced). Steps through the one coupled run loop, guards included."""
 
     def __init__(self, case: IncipientMotionCase, held: bool, fast_path: bool) -> None:
-        import dataclasses
-
         setup = build(case)
         self.setup = setup
         definition = scene(case, setup)
@@ -140,6 +138,10 @@ def report(label: str, m: dict) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells-per-diameter", type=int, default=8)
+    parser.add_argument("--kinematic-viscosity", type=float, default=None,
+                        help="ν [m²/s] of the fluid (default the paper's water); e.g. 1e-3 for the main job's first grain, "
+                             "whose hold becomes steady (Δt then viscosity-limited: time_step null)")
+    parser.add_argument("--pressure-drop-ratio", type=float, default=None, help="r = ΔP/(ρ_s g d) (default the paper's 1.02)")
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=20)
@@ -147,6 +149,10 @@ def main() -> None:
     parser.add_argument("--no-fast-path", action="store_true", help="switch the held-grain cache off")
     args = parser.parse_args()
     case = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter)
+    if args.kinematic_viscosity is not None:
+        case = dataclasses.replace(case, kinematic_viscosity=args.kinematic_viscosity, time_step=None)
+    if args.pressure_drop_ratio is not None:
+        case = dataclasses.replace(case, pressure_drop_ratio=args.pressure_drop_ratio)
     fast = not args.no_fast_path
     held = measure(case, True, args.steps, args.repeats, args.warmup, fast)
     report("held", held)
