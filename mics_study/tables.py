@@ -151,8 +151,14 @@ def threshold_search_frame(groups: Sequence[Mapping[str, Any]], cases: Mapping[s
     return _apply_dtypes(frame, SEARCH_COLUMNS), dict(SEARCH_COLUMNS)
 
 
+CONVERGENCE_KEYS = {"cells_per_diameter": "threshold_convergence", "forcing.release_window": "threshold_window_convergence"}
+"""Search-group key → the table of the critical value's Richardson extrapolation in it: over the resolution N
+(error ∝ N^-p) and over the release window W of hold_release (the threshold of a window W approaches the
+infinite-window one as W^-p; measured p ≈ 1.2, docs/validation.md §9)."""
+
 THRESHOLD_CONVERGENCE_COLUMNS = {
-    "group": (STRING, "", "the search group without cells_per_diameter (JSON)"),
+    "group": (STRING, "", "the search group without the refined key (JSON)"),
+    "key": (STRING, "", "the refined key: cells_per_diameter (grid convergence) or forcing.release_window (W-convergence)"),
     "quantity": (STRING, "", "critical_shields_estimate (or critical_ratio_estimate when no Shields factor applies)"),
     **{name: ("float64", "1", f"Richardson/GCI: {name}") for name in (
         "resolution_fine", "resolution_medium", "resolution_coarse", "value_fine", "value_medium", "value_coarse")},
@@ -165,17 +171,18 @@ THRESHOLD_CONVERGENCE_COLUMNS = {
 }
 
 
-def threshold_convergence_frame(search_frame: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
-    """Grid convergence (GCI) of the critical value over ``cells_per_diameter``, per group of the other swept values;
-    only groups with three or more converged resolutions give a number."""
+def threshold_convergence_frame(search_frame: pd.DataFrame, key: str = "cells_per_diameter") -> tuple[pd.DataFrame, dict]:
+    """Richardson extrapolation and GCI of the critical value over ``key`` (the resolution, or the release window:
+    larger is "finer"), per group of the other swept values; only groups with three or more converged values of the
+    key give a number (the three largest are used)."""
     rows = []
     parsed = [(json.loads(text), row) for text, row in zip(search_frame["group"], search_frame.to_dict("records"))]
     buckets: dict[str, list] = {}
     for group, row in parsed:
-        if "cells_per_diameter" not in group:
+        if key not in group:
             continue
-        rest = json.dumps({k: v for k, v in group.items() if k != "cells_per_diameter"}, sort_keys=True)
-        buckets.setdefault(rest, []).append((group["cells_per_diameter"], row))
+        rest = json.dumps({k: v for k, v in group.items() if k != key}, sort_keys=True)
+        buckets.setdefault(rest, []).append((group[key], row))
     for rest, members in buckets.items():
         use_shields = all(math.isfinite(extract.as_float(row["critical_shields_estimate"])) for _, row in members)
         quantity = "critical_shields_estimate" if use_shields else "critical_ratio_estimate"
@@ -185,7 +192,7 @@ def threshold_convergence_frame(search_frame: pd.DataFrame) -> tuple[pd.DataFram
         width = math.nan
         if finest is not None:
             width = finest["width"] * (extract.as_float(finest["critical_shields_estimate"]) / finest["critical_ratio_estimate"] if use_shields else 1.0)
-        rows.append({"group": rest, "quantity": quantity, **{k: result[k] for k in THRESHOLD_CONVERGENCE_COLUMNS if k in result},
+        rows.append({"group": rest, "key": key, "quantity": quantity, **{k: result[k] for k in THRESHOLD_CONVERGENCE_COLUMNS if k in result},
                      "bracket_width_fine": width})
     frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=list(THRESHOLD_CONVERGENCE_COLUMNS))
     return _apply_dtypes(frame, THRESHOLD_CONVERGENCE_COLUMNS), dict(THRESHOLD_CONVERGENCE_COLUMNS)
@@ -381,10 +388,10 @@ def build_tables(study_directory: str | Path, warnings: list[str] | None = None)
         cases = {record["case_id"]: record.get("case") or {} for record in records}
         frame, columns = threshold_search_frame(search.get("groups", []), cases)
         written["threshold_search"] = write_table(frame, columns, output / "threshold_search", formats, "threshold_search", extra)
-        if any("cells_per_diameter" in (group.get("group") or {}) for group in search.get("groups", [])):
-            frame, columns = threshold_convergence_frame(frame)
-            written["threshold_convergence"] = write_table(frame, columns, output / "threshold_convergence", formats,
-                                                           "threshold_convergence", extra)
+        for key, name in CONVERGENCE_KEYS.items():
+            if any(key in (group.get("group") or {}) for group in search.get("groups", [])):
+                convergence, columns = threshold_convergence_frame(frame, key)
+                written[name] = write_table(convergence, columns, output / name, formats, name, extra)
     written[primary] = write_table(frame_primary, columns_primary, output / primary, formats, primary, primary_extra)
     # A table this build did not write is left from an earlier plan of the directory (another sweep or study):
     # removed, so that report and readers never mix it with the current study.
