@@ -565,10 +565,20 @@ def threshold_figures(context: ReportContext) -> None:
         middle = chosen[f"{column}_estimate"].to_numpy(float)
         low = chosen["critical_shields_lower"].to_numpy(float) if shields else chosen["lower"].to_numpy(float)
         high = chosen["critical_shields_upper"].to_numpy(float) if shields else chosen["upper"].to_numpy(float)
+        window = key == "forcing.release_window"
+        if window:
+            x = 1.0 / x  # the finite-window threshold approaches the infinite-window one as W^-p
         order = np.argsort(x)
         figure, axis = context.plt.subplots(figsize=(6.4, 4.4))
         axis.errorbar(x[order], middle[order], yerr=[middle[order] - low[order], high[order] - middle[order]], fmt="o-", capsize=3)
-        axis.set_xlabel(label)
+        if window and context.has_table("threshold_window_convergence"):
+            for _, row in context.read("threshold_window_convergence").iterrows():
+                if np.isfinite(row["extrapolated"]):
+                    axis.errorbar([0.0], [row["extrapolated"]], yerr=[row["uncertainty_fine"]], fmt="*", ms=10, capsize=3,
+                                  label=f"W → ∞: {row['extrapolated']:.3g} ± {row['uncertainty_fine']:.2g} (GCI, order {row['observed_order']:.2g})")
+            axis.set_xlim(left=0.0)
+            axis.legend(fontsize=7)
+        axis.set_xlabel("1/W [1/√(d/g)]" if window else label)
         axis.set_ylabel("critical Shields number θ_c [1]" if shields else f"critical {chosen['parameter'].iloc[0]} [1]")
         axis.set_title("Threshold bracket per group")
         context.save(figure, name)
