@@ -468,6 +468,7 @@ RAMP_COLUMNS = {
     "zero_rate_shields_standard_error": ("float64", "1", "standard error of the intercept (NaN with two rates)"),
     "slope": ("float64", "sqrt(d/g)", "d theta_onset / d rate of the fit"),
     "ratio_at_onset_zero_rate": ("float64", "1", "the same extrapolation for r = Delta P/(rho_s g d) at onset"),
+    "zero_rate_budget_shields": ("float64", "1", "the same extrapolation for the momentum-budget theta at onset (the bed stress the flow exerts, which lags Delta P)"),
 }
 
 
@@ -483,11 +484,13 @@ def ramp_frame(summary: pd.DataFrame, swept: Sequence[str]) -> tuple[pd.DataFram
         rates = group["forcing.ramp_rate"].to_numpy(dtype=float)
         theta = group["quasi_steady_shields_at_onset"].to_numpy(dtype=float)
         ratio = group["ratio_at_onset"].to_numpy(dtype=float)
+        budget = group["onset_shields"].to_numpy(dtype=float)
         keep = np.isfinite(theta) & np.isfinite(rates)
-        rates, theta, ratio = rates[keep], theta[keep], ratio[keep]
+        rates, theta, ratio, budget = rates[keep], theta[keep], ratio[keep], budget[keep]
         row = {"group": json.dumps({key: group.iloc[0][key] for key in keys}, sort_keys=True, default=str), "rates": int(rates.size),
                "smallest_rate": math.nan, "shields_at_smallest_rate": math.nan, "zero_rate_shields": math.nan,
-               "zero_rate_shields_standard_error": math.nan, "slope": math.nan, "ratio_at_onset_zero_rate": math.nan}
+               "zero_rate_shields_standard_error": math.nan, "slope": math.nan, "ratio_at_onset_zero_rate": math.nan,
+               "zero_rate_budget_shields": math.nan}
         if rates.size:
             k = int(np.argmin(rates))
             row.update(smallest_rate=float(rates[k]), shields_at_smallest_rate=float(theta[k]))
@@ -496,6 +499,8 @@ def ramp_frame(summary: pd.DataFrame, swept: Sequence[str]) -> tuple[pd.DataFram
             coefficients, residual, _, _ = np.linalg.lstsq(design, theta, rcond=None)
             row.update(zero_rate_shields=float(coefficients[0]), slope=float(coefficients[1]),
                        ratio_at_onset_zero_rate=float(np.linalg.lstsq(design, ratio, rcond=None)[0][0]))
+            if np.isfinite(budget).all():
+                row["zero_rate_budget_shields"] = float(np.linalg.lstsq(design, budget, rcond=None)[0][0])
             if rates.size >= 3:
                 dof = rates.size - 2
                 sigma2 = float(np.sum((theta - design @ coefficients) ** 2)) / dof
