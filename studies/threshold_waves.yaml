@@ -1,8 +1,10 @@
 # Oscillatory forcing (docs/method.md §8d): ΔP = ρ_s g d [r + a sin(2π t/T)] from the settled state, a wave-like
 # forcing about a mean r = 0.03 (below the steady threshold of this grain). The search bisects the amplitude a for
-# each period T = 5, 10, 20 √(d/g): the grain "moves" when C1 happens within the horizon of 1.9 s (60 √(d/g): 12, 6
-# and 3 periods, including the flow's spin-up from rest). Grain as studies/threshold_window.yaml.
-#   mics-study run studies/threshold_waves.yaml         (3 groups × ≈ 8 runs, ≈ 10 min on 2 cores)
+# each period T = 10, 20, 40 √(d/g): the grain "moves" when C1 happens within the horizon of 1.9 s (60 √(d/g): 6,
+# 3 and 1.5 periods, including the flow's spin-up from rest). Grain as studies/threshold_window.yaml. (At T = 5 the
+# grain did not move even at a = 0.3 — crest r = 0.33 — within 12 periods: the viscous flow cannot follow so fast a
+# wave; that period is left out so that every group is bracketed.)
+#   mics-study run studies/threshold_waves.yaml         (3 groups × ≈ 8 runs, ≈ 15 min on 2 cores)
 name: threshold_waves
 study_type: threshold_search
 description: Critical wave amplitude of the oscillatory protocol against the period.
@@ -16,7 +18,7 @@ case:
 sweep:
   axes:
     - path: forcing.oscillation_period   # T [√(d/g)]
-      values: [5.0, 10.0, 20.0]
+      values: [10.0, 20.0, 40.0]
 search:
   parameter: forcing.oscillation_amplitude
   lower: 0.01
