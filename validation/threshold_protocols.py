@@ -94,6 +94,44 @@ def ramp_table(tables: Path) -> None:
               f"r at zero rate {row['ratio_at_onset_zero_rate']:.4g}.\n")
 
 
+def shields_figure(path: Path) -> None:
+    """θ_c against D_gr from the Shields-curve studies (and the main job), with Soulsby–Whitehouse and the static
+    pivoting-grain model: ``docs/validation/shields_curve.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from mics_core.cases.incipient_diagnostics import shields_critical, static_pivot_shields
+
+    figure, axis = plt.subplots(figsize=(6.4, 4.4))
+    grid = np.logspace(-0.3, 1.3, 200)
+    axis.loglog(grid, shields_critical(grid), "k-", label="Soulsby & Whitehouse (1997)")
+    axis.loglog(grid, static_pivot_shields(grid), "k--", lw=0.9, label="static pivot, steady laminar profile")
+    for study, marker, label in (("shields_curve", "o", "hold_release, W = 10 √(d/g)"),
+                                 ("shields_curve_viscous", "o", None), ("threshold", "s", "main job (W = 10)")):
+        frame = read(ROOT / "runs" / study / "tables", "threshold_search")
+        if frame is None:
+            continue
+        done = frame[frame["status"] == "converged"]
+        middle = done["critical_shields_estimate"].to_numpy(float)
+        half = 0.5 * (done["critical_shields_upper"] - done["critical_shields_lower"]).to_numpy(float)
+        axis.errorbar(done["grain_size"], middle, yerr=half, fmt=marker, color="C3" if study != "threshold" else "C0",
+                      mfc="none" if study == "threshold" else "C3", capsize=3, label=label)
+    window = read(ROOT / "runs" / "threshold_window" / "tables", "threshold_window_convergence")
+    if window is not None and len(window) and np.isfinite(window["extrapolated"].iloc[0]):
+        axis.errorbar([2.4497], [window["extrapolated"].iloc[0]], yerr=[window["uncertainty_fine"].iloc[0]], fmt="*", ms=10,
+                      color="C2", capsize=3, label="W → ∞ (Richardson in W, GCI band)")
+    axis.set_xlabel("dimensionless grain size D_gr [1]")
+    axis.set_ylabel("critical Shields number θ_c [1]")
+    axis.set_title("2-D disc pocket, d = 1 cm, s = 2.5, 8 cells per d")
+    axis.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
 def main() -> int:
     titles = {"threshold": "Main job: hold_release θ_c of two grains, W = 10 √(d/g) (studies/threshold.yaml)",
               "threshold_window": "θ_c against the release window W, D_gr = 2.45 (studies/threshold_window.yaml)",
@@ -110,6 +148,8 @@ def main() -> int:
             search_table(tables, titles[study])
         if study == "threshold_convergence":
             convergence_table(tables)
+    shields_figure(ROOT / "docs" / "validation" / "shields_curve.png")
+    print("Figure: `docs/validation/shields_curve.png`.")
     return 0
 
 
