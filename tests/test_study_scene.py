@@ -3,7 +3,6 @@ and from Python with the same numbers; bad scenes are refused before any run wit
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import h5py
