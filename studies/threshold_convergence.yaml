@@ -1,13 +1,11 @@
 # Grid convergence of the horizon-free threshold (docs/method.md §8d): the main job's first grain (d = 1 cm,
-# s = 2.5, ν = 1e-3 m²/s, D_gr = 2.45, W = 10 √(d/g)) at 6, 8 and 12 cells per d; table threshold_convergence
-# gives the Richardson extrapolation and the GCI of θ_c. (8/12/16 was tried first: with the bracket [0.11, 0.14]
-# set around the 8-cell result neither 12 nor 16 cells per d left the pocket at r = 0.14, and a 16-cell run costs
-# ≈ 16× an 8-cell one — the cost grows as (cells per d)⁴ with a viscosity-limited Δt — so the grid study is
-# 6/8/12 with a wide bracket.)
-#   mics-study run studies/threshold_convergence.yaml     (3 groups × ≈ 9 runs, ≈ 30 min on 2 cores)
+# s = 2.5, ν = 1e-3 m²/s, D_gr = 2.45, W = 10 √(d/g)) at 6, 8, 12 and 16 cells per d; table threshold_convergence
+# gives the Richardson extrapolation and the GCI of θ_c from the three finest. A 16-cell run costs ≈ 16× an 8-cell
+# one (the cost grows as (cells per d)⁴ with a viscosity-limited Δt): the 16-cell search alone takes ≈ 35 min.
+#   mics-study run studies/threshold_convergence.yaml     (4 groups × ≈ 9 runs, ≈ 1 h on 2 cores)
 name: threshold_convergence
 study_type: threshold_search
-description: θ_c of the hold_release protocol at 6, 8 and 12 cells per diameter.
+description: θ_c of the hold_release protocol at 6, 8, 12 and 16 cells per diameter.
 case:
   time_step: null               # [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
@@ -17,7 +15,7 @@ case:
 sweep:
   axes:
     - path: cells_per_diameter  # d/Δx [1]
-      values: [6, 8, 12]
+      values: [6, 8, 12, 16]
 search:
   lower: 0.10
   upper: 0.30

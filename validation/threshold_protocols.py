@@ -135,7 +135,7 @@ def shields_figure(path: Path) -> None:
 def main() -> int:
     titles = {"threshold": "Main job: hold_release θ_c of two grains, W = 10 √(d/g) (studies/threshold.yaml)",
               "threshold_window": "θ_c against the release window W, D_gr = 2.45 (studies/threshold_window.yaml)",
-              "threshold_convergence": "θ_c at 6, 8, 12 cells per d, D_gr = 2.45, W = 10 √(d/g) (studies/threshold_convergence.yaml)",
+              "threshold_convergence": "θ_c at 6, 8, 12, 16 cells per d, D_gr = 2.45, W = 10 √(d/g) (studies/threshold_convergence.yaml)",
               "threshold_waves": "Critical wave amplitude a per period T, mean r = 0.03, horizon 60 √(d/g) (studies/threshold_waves.yaml)",
               "shields_curve": "The Shields curve: hold_release θ_c over a decade of D_gr, W = 10 √(d/g) (studies/shields_curve.yaml)",
               "shields_curve_viscous": "Its most viscous grain, searched between r = 0.4 and 1.2 (studies/shields_curve_viscous.yaml)"}
