@@ -189,9 +189,8 @@ class CoupledSimulation:
         if phase is not None:
             self.phase = phase
         dt = self.settings.time_step
-        total = steps if steps is not None else max(0, math.ceil((until - self.state.time) / dt - 1e-9))
-        if steps is not None and until is not None:
-            total = min(total, max(0, math.ceil((until - self.state.time) / dt - 1e-9)))
+        left = max(0, math.ceil((until - self.state.time) / dt - 1e-9)) if until is not None else None
+        total = min(n for n in (steps, left) if n is not None)
         report = self.last_report
         n = 0
         while True:

@@ -101,7 +101,7 @@ SEARCH_COLUMNS = {
 
 
 def _grain_of(group: Mapping[str, Any], cases: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """Protocol, D_gr, H/d and K/d of a search group, from the case of its first run (or the search document)."""
+    """Protocol, D_gr, H/d and K/d of a search group, from the case of its first readable run (empty if none)."""
     from mics_core.cases.incipient_diagnostics import dimensionless_grain_size
 
     for run in group.get("runs", []):
@@ -114,7 +114,7 @@ def _grain_of(group: Mapping[str, Any], cases: Mapping[str, Mapping[str, Any]]) 
             return {"protocol": (case.get("forcing") or {}).get("protocol", "impulsive"), "grain_size": size,
                     "domain_height": extract.as_float(case.get("domain_height")),
                     "bed_diameter_ratio": extract.as_float(case.get("bed_diameter_ratio"))}
-    return dict(group.get("grain") or {})
+    return {}
 
 
 def threshold_search_frame(groups: Sequence[Mapping[str, Any]], cases: Mapping[str, Mapping[str, Any]] | None = None

@@ -70,7 +70,6 @@ class SearchGroup:
     criterion: str = ONSET_WITHIN_HORIZON
     relative_tolerance: float | None = None
     shields_factor: float = math.nan
-    grain: dict[str, Any] = field(default_factory=dict)
     status: str = "running"
     message: str | None = None
     runs: list[dict[str, Any]] = field(default_factory=list)
@@ -128,26 +127,19 @@ class SearchGroup:
         return {"group": self.group, "status": self.status, "message": self.message, "lower": self.lower, "upper": self.upper,
                 "tolerance": self.tolerance, "relative_tolerance": self.relative_tolerance, "horizon": self.horizon,
                 "parameter": self.parameter, "criterion": self.criterion, "shields_factor": self.shields_factor,
-                "grain": self.grain, "runs": self.runs}
+                "runs": self.runs}
 
 
-def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tuple[str, float, dict[str, Any]]:
-    """The search criterion of a group's case (hold_release → left_pocket), θ/r = s/(s − 1) H/L and the grain's
-    numbers for the Shields-curve table (D_gr, H/d, K/d, protocol)."""
+def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tuple[str, float]:
+    """The search criterion of a group's case (hold_release → left_pocket) and θ/r = s/(s − 1) H/L. (The grain's
+    D_gr and protocol for the tables are read from the runs' cases by :mod:`mics_study.tables`.)"""
     planned = make_case(study.case, study.case_type, dict(assignment))
     case = planned.case.model_dump(mode="json") if hasattr(planned.case, "model_dump") else dict(planned.case)
     forcing = (case.get("forcing") or {}).get("protocol", "impulsive")
     criterion = LEFT_POCKET if forcing == "hold_release" else ONSET_WITHIN_HORIZON
     s = as_float(case.get("specific_gravity"))
     factor = s / (s - 1.0) * as_float(case.get("domain_height")) / as_float(case.get("domain_length")) if s > 1.0 else math.nan
-    grain = {"protocol": forcing, "domain_height": as_float(case.get("domain_height")),
-             "bed_diameter_ratio": as_float(case.get("bed_diameter_ratio")), "grain_size": math.nan}
-    if s > 1.0:
-        from mics_core.cases.incipient_diagnostics import dimensionless_grain_size
-
-        grain["grain_size"] = float(dimensionless_grain_size(as_float(case.get("particle_diameter")), s,
-                                                             as_float(case.get("kinematic_viscosity")), as_float(case.get("gravity"))))
-    return criterion, factor, grain
+    return criterion, factor
 
 
 def initial_groups(study: StudySpec) -> list[SearchGroup]:
@@ -155,9 +147,9 @@ def initial_groups(study: StudySpec) -> list[SearchGroup]:
     search = study.search
     groups = []
     for assignment in combine_axes(study.sweep):
-        criterion, factor, grain = _criterion_and_factor(study, assignment)
+        criterion, factor = _criterion_and_factor(study, assignment)
         groups.append(SearchGroup(assignment, search.lower, search.upper, search.tolerance, search.horizon, search.max_runs,
-                                  search.parameter, criterion, search.relative_tolerance, factor, grain=grain))
+                                  search.parameter, criterion, search.relative_tolerance, factor))
     return groups
 
 

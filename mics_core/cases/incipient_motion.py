@@ -270,10 +270,16 @@ def pocket_height(diameter: float, bed_diameter: float) -> float:
     return math.sqrt((0.5 * (diameter + bed_diameter)) ** 2 - (0.5 * bed_diameter) ** 2)
 
 
-def pressure_drop(case: IncipientMotionCase) -> float:
-    """ΔP = r ρ_s g d [Pa] with ρ_s the particle density (docs/method.md §8 [choice])."""
+def pressure_drop_of(case: IncipientMotionCase, ratio: float) -> float:
+    """ΔP = ratio · ρ_s g d [Pa] for a pressure-drop ratio (or wave amplitude) ``ratio`` [1], ρ_s the particle density
+    (docs/method.md §8 [choice]); ``ratio`` = 1 gives the unit ρ_s g d."""
     particle_density = case.specific_gravity * case.fluid_density
-    return case.pressure_drop_ratio * particle_density * case.gravity * case.particle_diameter
+    return ratio * particle_density * case.gravity * case.particle_diameter
+
+
+def pressure_drop(case: IncipientMotionCase) -> float:
+    """ΔP = r ρ_s g d [Pa] of the case's ratio r."""
+    return pressure_drop_of(case, case.pressure_drop_ratio)
 
 
 def time_step(case: IncipientMotionCase) -> float:
@@ -286,9 +292,7 @@ def time_step(case: IncipientMotionCase) -> float:
     ratio = case.pressure_drop_ratio
     if case.forcing.protocol is ForcingProtocol.OSCILLATORY:
         ratio += abs(case.forcing.oscillation_amplitude)
-    particle_density = case.specific_gravity * case.fluid_density
-    drop = ratio * particle_density * case.gravity * case.particle_diameter
-    velocity = math.sqrt(max(drop, 1e-300) / case.fluid_density)
+    velocity = math.sqrt(max(pressure_drop_of(case, ratio), 1e-300) / case.fluid_density)
     return min(case.courant_number * dx / velocity, case.viscous_number * dx * dx / case.kinematic_viscosity)
 
 
@@ -623,7 +627,7 @@ PROTOCOL_STATISTICS: dict[str, str] = {
 def forcing_schedule(case: IncipientMotionCase, setup: IncipientMotionSetup) -> Forcing:
     """ΔP(t) of the forcing phase, t from the start of forcing (the release for HOLD_RELEASE) [Pa]."""
     settings = case.forcing
-    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter  # ρ_s g d [Pa]
+    unit = pressure_drop_of(case, 1.0)  # ρ_s g d [Pa]
     if settings.protocol is ForcingProtocol.RAMP:
         return Forcing(pressure_drop_x=Ramp(rate=settings.ramp_rate * unit / setup.time_scale, final=setup.pressure_drop))
     if settings.protocol is ForcingProtocol.OSCILLATORY:
@@ -641,7 +645,7 @@ def quasi_steady_shields(case: IncipientMotionCase, pressure_drop_value) -> floa
 def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, series: dict, events: dict,
                         hold: HoldReport | None) -> dict:
     """The :data:`PROTOCOL_STATISTICS` of one run."""
-    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter
+    unit = pressure_drop_of(case, 1.0)
     onset = events.get("t_C1", math.nan)
     drop = float(np.interp(onset, series["time"], series["pressure_drop"])) if math.isfinite(onset) else math.nan
     period = math.nan

@@ -176,7 +176,7 @@ def courant_estimate(case: IncipientMotionCaseSpec) -> tuple[float, float]:
     height = case.domain_height * d
     forcing = case.forcing
     if forcing.protocol is ForcingProtocol.OSCILLATORY:
-        pressure_drop += forcing.oscillation_amplitude * case.specific_gravity * case.fluid_density * case.gravity * d
+        pressure_drop += core.pressure_drop_of(core_case, forcing.oscillation_amplitude)
     gradient = pressure_drop / length
     duration = case.forcing_steps * time_step
     if forcing.protocol is ForcingProtocol.HOLD_RELEASE:

@@ -314,12 +314,6 @@ class SceneUnits(Mapping):
     def __len__(self) -> int:
         return len(_FIXED_UNITS)
 
-    def get(self, name, default=None):
-        try:
-            return self[name]
-        except KeyError:
-            return default
-
 
 UNITS = SceneUnits()
 
