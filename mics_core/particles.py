@@ -290,3 +290,21 @@ def submerged_weight(particles: ParticleSet, fluid_density: float, gravity) -> n
     """(σ_k − ρ_f) π d_k²/4 g [N/m] per particle, shape (n, 2) (eq. 13, gravity in the particle equation)."""
     g = np.asarray(gravity, dtype=np.float64).reshape(2)
     return ((particles.density - fluid_density) * particles.area)[:, None] * g[None, :]
+
+
+def mixture_momentum(coverage: Coverage, particles: ParticleSet, velocity: np.ndarray, fluid_density: float) -> np.ndarray:
+    """Linear momentum of fluid and particles together [N s/m], per metre of span, shape (2,):
+
+        P = ρ_f Σ_c (u_c − α_c R_c) ΔV + Σ_k σ_k V_k v_k,
+
+    u the padded centre velocity (2, nx+2G, ny+2G) [m/s], α_c R_c the body part of the grid velocity (the rigid
+    motion of the covering discs, :func:`impose_rigid_motion` on a zero field), so the first sum is the fluid parts'
+    momentum and the second the discs'. Under external forces F_ext it changes at dP/dt = F_ext (a periodic mean
+    pressure drop gives G × domain area; the submerged weights Σ (σ_k − ρ_f) V_k g) — the check of
+    tests/test_moving_body_consistency.py. The coverage must be that of the particles' positions."""
+    grid = coverage.grid
+    rigid = np.zeros_like(velocity)
+    impose_rigid_motion(coverage, particles, rigid)
+    fluid = grid.interior(velocity) - grid.interior(rigid)
+    return (fluid_density * grid.cell_volume * fluid.sum(axis=(1, 2))
+            + (particles.mass[:, None] * particles.velocity).sum(axis=0))

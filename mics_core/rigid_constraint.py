@@ -52,6 +52,12 @@ rigid velocity U_k(x_c) = v_k + ω_k ẑ × (x_c − X_k) of the disc(s) coverin
    φ_c = u_c − α_c R_c kept: u_c ← α'_c R'_c + φ_c · min(1, (1 − α'_c)/(1 − α_c)) + max(0, α_c − α'_c) R_c
    (primes: new positions and velocities). A cell that stays covered the same keeps its fluid part untouched —
    no per-step relaxation, hence no Δt in the steady state; uncovered fluid leaves with the body's velocity.
+   **Swept-cell exchange:** the fluid momentum this creates or destroys in the swept cells, ΔM_c = ρ_f ΔV (φ'_c − φ_c),
+   is charged to the bodies whose coverage of the cell changed (weights |α'_kc − α_kc| / Σ_j |α'_jc − α_jc|,
+   :func:`mics_core.kernels.particle_kernels.swept_cell_exchange`): −Σ_c w_kc ΔM_c/Δt and its moment about the new
+   centre are added to body k's force in the next step (``ConstraintWorkspace.swept_force``; lagged, since they are
+   known only after the move). With it the mixture's momentum is conserved to the held body's level (docs/method.md
+   §8b, §9.8).
 
 Gravity must be in the particle equation (``GravityPlacement.PARTICLE_EQUATION``); all forces per metre of
 span, SI units.
@@ -170,6 +176,17 @@ class ConstraintWorkspace:
         self.unit_density = np.ones(particles.count)
         self.previous_acceleration = np.zeros((particles.count, 2))
         self.previous_angular_acceleration = np.zeros(particles.count)
+        # reaction of the fluid momentum the last geometry update created in swept cells (step 5), applied in the
+        # next step's force; the step-n coverage is kept here while the geometry update refills the coverage
+        self.swept_force = np.zeros((particles.count, 2))
+        self.swept_torque = np.zeros(particles.count)
+        self.swept_active = False
+        self.old_offsets = np.zeros(particles.count + 1, dtype=np.int64)
+        self.old_cell_index = np.zeros((0, 2), dtype=np.int64)
+        self.old_fraction = np.zeros(0)
+        self.old_offset = np.zeros((0, 2))
+        self.change_sum = np.zeros((nx, ny))
+        self.body_change = np.zeros((nx, ny))
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
 
@@ -570,6 +587,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         ws.force_density += ws.centre_work
         ws.force_density -= friction_density
         fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
+        if ws.swept_active:  # the swept-cell exchange of the last geometry update (step 5)
+            fluid_force += ws.swept_force
+            fluid_torque += ws.swept_torque
         if timer is not None:
             timer.lap("force")
         if not mobile.any():
@@ -646,6 +666,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     _rigid_field(coverage, particles_for_old_positions(start_particles, particles), ws.rigid_trial)
     body_part_old = ws.rigid_trial[interior].copy()
     fluid_part = state.velocity[interior] - body_part_old
+    moved = bool(mobile.any())
+    if moved:
+        _keep_coverage(coverage, ws)
     coverage.update(particles)
     _particles.update_mixture_properties(coverage, particles, fluid, state.density, state.viscosity)
     fws.ghosts.scalar.fill(state.density)
@@ -659,7 +682,15 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     uncovered = np.maximum(old_fraction - new_fraction, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         old_rigid_velocity = np.where(old_fraction > 0.0, body_part_old / np.where(old_fraction > 0, old_fraction, 1.0), 0.0)
-    state.velocity[interior] = ws.rigid[interior] + fluid_part * keep + uncovered * old_rigid_velocity
+    new_fluid_part = fluid_part * keep + uncovered * old_rigid_velocity
+    state.velocity[interior] = ws.rigid[interior] + new_fluid_part
+    ws.swept_active = moved
+    if moved:
+        _swept_cell_exchange(coverage, ws, (new_fluid_part - fluid_part) * (rho_f * grid.cell_volume / dt),
+                             particles.position - start_particles.position, grid)
+    else:
+        ws.swept_force[...] = 0.0
+        ws.swept_torque[...] = 0.0
     fws.ghosts.velocity.fill(state.velocity)
     if timer is not None:
         timer.lap("geometry")
@@ -674,6 +705,35 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         timer.lap("other")
     return (fluid_report, contact_report, fluid_force, fluid_torque, body_force, paper_force, paper_torque,
             constraint)
+
+
+def _keep_coverage(coverage: _particles.Coverage, ws: ConstraintWorkspace) -> None:
+    """Copy the step-n coverage (CSR entries) into ``ws`` before the geometry update refills it."""
+    entries = coverage.entries
+    if ws.old_cell_index.shape[0] < entries:
+        ws.old_cell_index = np.zeros((coverage.cell_index.shape[0], 2), dtype=np.int64)
+        ws.old_fraction = np.zeros(coverage.fraction.shape[0])
+        ws.old_offset = np.zeros((coverage.offset.shape[0], 2))
+    ws.old_offsets[...] = coverage.offsets
+    ws.old_cell_index[:entries] = coverage.cell_index[:entries]
+    ws.old_fraction[:entries] = coverage.fraction[:entries]
+    ws.old_offset[:entries] = coverage.offset[:entries]
+
+
+def _swept_cell_exchange(coverage: _particles.Coverage, ws: ConstraintWorkspace, momentum_change: np.ndarray,
+                         displacement: np.ndarray, grid: Grid) -> None:
+    """The bodies' reaction to the fluid momentum the geometry update created (module docstring, step 5), into
+    ``ws.swept_force`` [N/m] and ``ws.swept_torque`` [N]; ``momentum_change`` (2, nx, ny) [N/m] per cell,
+    ``displacement`` (n, 2) [m] the step's centre displacements (reduced to the nearest periodic image)."""
+    displacement = displacement.copy()
+    for axis in (0, 1):
+        if coverage.periodic[axis]:
+            length = grid.length(axis)
+            displacement[:, axis] -= length * np.round(displacement[:, axis] / length)
+    _pkernels.swept_cell_exchange(ws.old_offsets, ws.old_cell_index, ws.old_fraction, ws.old_offset,
+                                  coverage.offsets, coverage.cell_index, coverage.fraction, coverage.offset,
+                                  displacement, np.ascontiguousarray(momentum_change), ws.change_sum, ws.body_change,
+                                  ws.swept_force, ws.swept_torque)
 
 
 def _pack(particles: ParticleSet, radius: np.ndarray, mobile: np.ndarray) -> np.ndarray:

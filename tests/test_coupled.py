@@ -109,8 +109,9 @@ def test_neutral_disc_started_at_rest_conserves_momentum(neutral_disc_from_rest)
     if scheme is CouplingScheme.PAPER:
         pytest.xfail("measured: the paper's order loses 1.6 % of the mixture momentum (step 8 vs eq. 15, docs/method.md §8a)")
     if scheme is CouplingScheme.CONSTRAINED and abs(r["momentum_change"]) >= 1e-3:
-        pytest.xfail("measured: the constrained coupling loses 1.1 % of the mixture momentum here (the geometry "
-                     "update and the partially covered cells are not exactly conservative, docs/method.md §8b)")
+        pytest.xfail("measured: the constrained coupling changes the mixture momentum by -1.06e-3 here (-1.6e-3 before "
+                     "the swept-cell exchange; the advective QSI form and the wall shear are not exactly "
+                     "conservative, docs/method.md §8b)")
     assert abs(r["momentum_change"]) < 1e-3
     assert r["particle_velocity"][0] == pytest.approx(r["expected"], abs=1e-3)
 

@@ -485,3 +485,79 @@ def single_body_mask(offsets, cell_index, nx, ny, periodic_x, periodic_y, walls_
                 c += 1
             out[i, j] = 1.0 if c <= 1 else 0.0
     return out
+
+
+@njit(cache=True)
+def swept_cell_exchange(old_offsets, old_cell_index, old_fraction, old_offset, offsets, cell_index, fraction, offset,
+                        displacement, momentum_change, change_sum, body_change, force, torque):
+    """Share the fluid momentum that the geometry update created in the cells a body swept, and return its
+    reaction on the bodies (docs/method.md §8b, step 5).
+
+    momentum_change : (2, nx, ny) rate of change of the fluid parts' momentum per cell made by the geometry
+        update, ρ_f ΔV (φ'_c − φ_c)/Δt [N/m]. Cell c's change is attributed to body k by the weight
+        w_kc = |α'_kc − α_kc| / Σ_j |α'_jc − α_jc| (old and new coverage given as two CSR sets).
+    displacement : (n, 2) X_k^{n+1} − X_k^n [m] (nearest periodic image); old entries' arms are shifted by it so
+        that every arm is measured from the new centre.
+    force (n, 2) [N/m], torque (n,) [N]: overwritten with −Σ_c w_kc momentum_change_c and its moment about the
+        new centre — what the bodies must lose for the mixture's momentum to be conserved.
+    change_sum, body_change : (nx, ny) scratch, zero on entry and left zero.
+    """
+    n = offsets.shape[0] - 1
+    # pass 1: Σ_k |Δα_kc| per cell
+    for k in range(n):
+        for e in range(offsets[k], offsets[k + 1]):
+            body_change[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+        for e in range(old_offsets[k], old_offsets[k + 1]):
+            body_change[old_cell_index[e, 0], old_cell_index[e, 1]] -= old_fraction[e]
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            change_sum[i, j] += abs(body_change[i, j])
+            body_change[i, j] = 0.0
+        for e in range(old_offsets[k], old_offsets[k + 1]):
+            i = old_cell_index[e, 0]
+            j = old_cell_index[e, 1]
+            change_sum[i, j] += abs(body_change[i, j])
+            body_change[i, j] = 0.0
+    # pass 2: each body's share, with its arm from the new centre
+    for k in range(n):
+        fx = 0.0
+        fy = 0.0
+        mz = 0.0
+        for e in range(offsets[k], offsets[k + 1]):
+            body_change[cell_index[e, 0], cell_index[e, 1]] += fraction[e]
+        for e in range(old_offsets[k], old_offsets[k + 1]):
+            body_change[old_cell_index[e, 0], old_cell_index[e, 1]] -= old_fraction[e]
+        for pass_old in range(2):
+            start = old_offsets[k] if pass_old else offsets[k]
+            stop = old_offsets[k + 1] if pass_old else offsets[k + 1]
+            for e in range(start, stop):
+                if pass_old:
+                    i = old_cell_index[e, 0]
+                    j = old_cell_index[e, 1]
+                    rx = old_offset[e, 0] - displacement[k, 0]
+                    ry = old_offset[e, 1] - displacement[k, 1]
+                else:
+                    i = cell_index[e, 0]
+                    j = cell_index[e, 1]
+                    rx = offset[e, 0]
+                    ry = offset[e, 1]
+                share = abs(body_change[i, j])
+                body_change[i, j] = 0.0
+                if share == 0.0 or change_sum[i, j] == 0.0:
+                    continue
+                w = share / change_sum[i, j]
+                px = w * momentum_change[0, i, j]
+                py = w * momentum_change[1, i, j]
+                fx -= px
+                fy -= py
+                mz -= rx * py - ry * px
+        force[k, 0] = fx
+        force[k, 1] = fy
+        torque[k] = mz
+    # leave the scratch zero
+    for k in range(n):
+        for e in range(offsets[k], offsets[k + 1]):
+            change_sum[cell_index[e, 0], cell_index[e, 1]] = 0.0
+        for e in range(old_offsets[k], old_offsets[k + 1]):
+            change_sum[old_cell_index[e, 0], old_cell_index[e, 1]] = 0.0

@@ -1,0 +1,54 @@
+"""The force on a *moving* body (:mod:`mics_core.cases.settling_frames`, docs/method.md §8b step 5 and §9.8).
+
+A free disc settling in a doubly periodic box whose mean pressure drop carries its weight has no net external force:
+the mixture's momentum must stay zero, and its speed relative to the fluid must be that of the same disc held fixed in
+the same box (the same problem in the disc's frame). Both failed before the swept-cell exchange of the geometry
+update: the geometry update gave the fluid momentum that no body paid for, 7–9 % of the weight per unit time, and the
+free disc settled 6 % faster relative to the fluid than its held frame, with a spin of ±0.5 rad/s where symmetry
+says 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mics_core.cases.settling_frames import PeriodicSettlingCase, run_periodic
+from mics_core.scene import Motion
+
+
+@pytest.fixture(scope="module")
+def free():
+    return run_periodic(PeriodicSettlingCase(cells_per_diameter=8, motion=Motion.FREE, duration=3.0))
+
+
+@pytest.fixture(scope="module")
+def held():
+    return run_periodic(PeriodicSettlingCase(cells_per_diameter=8, motion=Motion.FIXED, duration=8.0,
+                                             initial_velocity=(0.0, 0.081)))
+
+
+def test_settling_conserves_the_mixture_momentum(free):
+    """|P(t)| / (W t) at t = 1, 2, 3 s: measured 0.44 / 0.56 / 0.61 % (before the swept-cell exchange 6.5 / 7.6 /
+    8.2 %: the fluid gained momentum that no body lost). What is left is of the size of a held disc's budget error
+    (its steady force reads 0.991 W where the budget says W: the advective form of the QSI term and the wall shear)."""
+    for when in (1.0, 2.0, 3.0):
+        k = int(np.argmin(np.abs(free.time - when)))
+        drift = np.hypot(*free.momentum[k]) / (free.weight * free.time[k])
+        assert drift < 0.01, f"t = {free.time[k]:.2f} s: |P|/(W t) = {drift:.3%}"
+
+
+def test_free_disc_settles_at_the_relative_speed_of_its_held_frame(free, held):
+    """Relative velocity, 8 cells per d: free 0.08193 m/s at 3 s, held 0.08146 m/s at 8 s (started at 0.081 m/s;
+    it relaxes with a time constant of ≈ 1.2 s), +0.58 % (before the swept-cell exchange: free 0.0868, +6.5 %).
+    The free disc must also settle straight: |ω| d/|w| measured 2.6e-5 and lateral velocity 4.5e-7 |w| (before:
+    2.0e-2 and 1.6e-2)."""
+    w_free = free.relative_velocity[-1, 1]
+    w_held = held.relative_velocity[-1, 1]
+    held_change = abs(held.relative_velocity[-1, 1] - held.relative_velocity[-len(held.time) // 5, 1]) / w_held
+    assert held_change < 1e-3, "the held run is not steady"
+    assert w_free == pytest.approx(w_held, rel=0.01)
+    settling = np.abs(free.relative_velocity[:, 1]) > 0.5 * w_free
+    spin = np.abs(free.angular_velocity[settling]) * free.case.diameter / np.abs(free.relative_velocity[settling, 1])
+    assert spin.max() < 1e-3
+    assert np.abs(free.velocity[:, 0]).max() < 1e-3 * w_free
