@@ -170,6 +170,7 @@ def place_particles(state: FlowState, particles: ParticleSet, fluid: FluidProper
     """
     ws = workspace
     ws.coverage.update(particles)
+    ws.constraint.forget_swept_exchange()  # the particles were placed, not moved by a step
     _particles.update_mixture_properties(ws.coverage, particles, fluid, state.density, state.viscosity)
     ws.fluid.ghosts.scalar.fill(state.density)
     ws.fluid.ghosts.scalar.fill(state.viscosity)

@@ -190,6 +190,12 @@ class ConstraintWorkspace:
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
 
+    def forget_swept_exchange(self) -> None:
+        """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
+        self.swept_force[...] = 0.0
+        self.swept_torque[...] = 0.0
+        self.swept_active = False
+
 
 def _rigid_field(coverage: _particles.Coverage, particles: ParticleSet, out: np.ndarray) -> np.ndarray:
     """α_c R_c on the padded centres (the body part of the grid velocity), ghosts zero."""

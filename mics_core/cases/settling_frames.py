@@ -114,7 +114,6 @@ def run_periodic(case: PeriodicSettlingCase, stride: int = 25) -> PeriodicSettli
     grid = scene.grid
     steps = max(1, round(case.duration / scene.settings.time_step))
     area = grid.length(0) * grid.length(1)
-    volume = math.pi * case.diameter ** 2 / 4.0
     rows = []
     for step in range(1, steps + 1):
         simulation.advance()
