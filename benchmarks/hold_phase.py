@@ -1,7 +1,8 @@
 """Cost of a held-grain step: the paper's case with every particle fixed, forced by the pressure drop (issue 11).
 
-Run: ``python benchmarks/hold_phase.py [--steps 2000] [--repeats 3] [--cells-per-diameter 8] [--no-free]``
-(``--steps 20000`` times a whole 20 000-step hold). Single process, single numba thread.
+Run: ``python benchmarks/hold_phase.py [--steps 2000] [--repeats 3] [--cells-per-diameter 8] [--no-free]
+[--held-pressure-solve both|direct|iterative]`` (``--steps 20000`` times a whole 20 000-step hold). Single process,
+single numba thread.
 
 What is timed
     The paper's incipient-motion case (:func:`mics_core.cases.incipient_motion.build` with the default
@@ -23,6 +24,11 @@ Printed
     initial faces —, pressure solve, force integration, DEM, end-of-step geometry update, other = the rest of
     ``coupled_step``). ``--no-fast-path`` switches the held-grain cache off
     (``ConstraintWorkspace.hold_cache = False``), for a before/after ratio within one process.
+
+    The held grain is timed with each ``--held-pressure-solve`` (``CouplingSettings.held_pressure_solve``: DIRECT,
+    the default — a sparse LU of the fixed operator —, and ITERATIVE — C-HSMAC with Bi-CGSTAB, the general step's
+    solve), ``both`` (default) printing the ratio DIRECT / ITERATIVE per step. The free grain never takes the fast
+    path; it runs once, with the default settings.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene  # noqa: E402
 from mics_core.coupled_simulation import CoupledSimulation  # noqa: E402
 from mics_core.forcing import Forcing  # noqa: E402
-from mics_core.rigid_constraint import PhaseTimer  # noqa: E402
+from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve, PhaseTimer  # noqa: E402
 from mics_core.scene import Motion  # noqa: E402
 from mics_core.simulation import SimulationDiverged  # noqa: E402
 
@@ -51,10 +57,13 @@ class Run:
     """One simulation of the case, ready to step: held (all fixed, forced from rest) or free grain (settled, then
     forced). Steps through the one coupled run loop, guards included."""
 
-    def __init__(self, case: IncipientMotionCase, held: bool, fast_path: bool) -> None:
+    def __init__(self, case: IncipientMotionCase, held: bool, fast_path: bool,
+                 solve: HeldPressureSolve = HeldPressureSolve.DIRECT) -> None:
         setup = build(case)
         self.setup = setup
         definition = scene(case, setup)
+        definition = definition.with_changes(coupling=dataclasses.replace(definition.coupling or CouplingSettings(),
+                                                                          held_pressure_solve=solve))
         forcing = Forcing.constant_pressure_drop(setup.pressure_drop)
         if held:
             definition = definition.with_changes(
@@ -91,29 +100,40 @@ class Run:
                     finite=c["finite"], completed=done, stopped=stopped)
 
 
-def measure(case: IncipientMotionCase, held: bool, steps: int, repeats: int, warmup: int, fast_path: bool) -> dict:
-    """Median wall time of ``steps`` coupled steps over ``repeats`` fresh runs, and a per-phase profile."""
-    Run(case, held, fast_path).steps(warmup)  # numba compile / cache load, not timed
-    walls = []
-    counts = None
+def measure(case: IncipientMotionCase, held: bool, steps: int, repeats: int, warmup: int, fast_path: bool,
+            solves: tuple = (HeldPressureSolve.DIRECT,)) -> dict:
+    """Median wall time of ``steps`` coupled steps over ``repeats`` fresh runs per held pressure solve (the repeats
+    of the solves interleaved, so that the machine's load affects them alike), and a per-phase profile of each.
+
+    Returns {solve: result dict}.
+    """
+    for solve in solves:
+        Run(case, held, fast_path, solve).steps(warmup)  # numba compile / cache load, not timed
+    walls = {solve: [] for solve in solves}
+    counts = {}
     for _ in range(repeats):
-        run = Run(case, held, fast_path)
+        for solve in solves:
+            run = Run(case, held, fast_path, solve)
+            start = time.perf_counter()
+            counts[solve] = run.steps(steps)
+            walls[solve].append(time.perf_counter() - start)
+    results = {}
+    for solve in solves:
+        run = Run(case, held, fast_path, solve)
+        timer = PhaseTimer()
+        run.workspace.constraint.timer = timer
         start = time.perf_counter()
-        counts = run.steps(steps)
-        walls.append(time.perf_counter() - start)
-    run = Run(case, held, fast_path)
-    timer = PhaseTimer()
-    run.workspace.constraint.timer = timer
-    start = time.perf_counter()
-    run.steps(steps)
-    profiled = time.perf_counter() - start
-    phases = dict(timer.totals)
-    phases["other"] += max(profiled - sum(timer.totals.values()), 0.0)  # coupled_step outside the constrained step
-    cells = run.setup.grid.cells
-    median = statistics.median(walls)
-    steps = counts["completed"]
-    return dict(walls=walls, median=median, per_step=median / steps, per_cell_step=median / (steps * cells),
-                cells=cells, phases=phases, profiled=profiled, steps=steps, **counts)
+        run.steps(steps)
+        profiled = time.perf_counter() - start
+        phases = dict(timer.totals)
+        phases["other"] += max(profiled - sum(timer.totals.values()), 0.0)  # coupled_step outside the constrained step
+        cells = run.setup.grid.cells
+        median = statistics.median(walls[solve])
+        done = counts[solve]["completed"]
+        results[solve] = dict(walls=walls[solve], median=median, per_step=median / done,
+                              per_cell_step=median / (done * cells), cells=cells, phases=phases, profiled=profiled,
+                              steps=done, **counts[solve])
+    return results
 
 
 def report(label: str, m: dict) -> None:
@@ -147,6 +167,8 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=20)
     parser.add_argument("--no-free", action="store_true", help="skip the free-grain comparison")
     parser.add_argument("--no-fast-path", action="store_true", help="switch the held-grain cache off")
+    parser.add_argument("--held-pressure-solve", choices=("both", "direct", "iterative"), default="both",
+                        help="pressure solve of the held fast path (both: time each and print the ratio)")
     args = parser.parse_args()
     case = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter)
     if args.kinematic_viscosity is not None:
@@ -154,10 +176,19 @@ def main() -> None:
     if args.pressure_drop_ratio is not None:
         case = dataclasses.replace(case, pressure_drop_ratio=args.pressure_drop_ratio)
     fast = not args.no_fast_path
-    held = measure(case, True, args.steps, args.repeats, args.warmup, fast)
-    report("held", held)
+    chosen = ((HeldPressureSolve.ITERATIVE, HeldPressureSolve.DIRECT) if args.held_pressure_solve == "both"
+              else (HeldPressureSolve(args.held_pressure_solve),))
+    timed = measure(case, True, args.steps, args.repeats, args.warmup, fast, chosen)
+    for solve in chosen:
+        report(f"held, {solve.value}", timed[solve])
+    held = timed[chosen[-1]]
+    if len(timed) == 2:
+        before, after = timed[HeldPressureSolve.ITERATIVE], timed[HeldPressureSolve.DIRECT]
+        print(f"ratio held direct / iterative per step: {after['per_step'] / before['per_step']:.3f} "
+              f"(projected {PROJECTED_STEPS} steps: {before['per_step'] * PROJECTED_STEPS:.1f} s → "
+              f"{after['per_step'] * PROJECTED_STEPS:.1f} s)")
     if not args.no_free:
-        free = measure(case, False, args.steps, args.repeats, args.warmup, fast)
+        free = measure(case, False, args.steps, args.repeats, args.warmup, fast)[HeldPressureSolve.DIRECT]
         report("free", free)
         print(f"ratio held / free per step: {held['per_step'] / free['per_step']:.3f}")
 

@@ -33,6 +33,11 @@ operator has the constants as null space; the right-hand side is projected to ze
 mean of φ removed (p keeps its mean). A domain with inlets but no outflow is incompatible; the
 projection then reports ``converged = False``.
 
+Direct first solve (:func:`project_direct`, for an operator that stays the same over many steps): the first
+C-HSMAC iteration is solved exactly by a sparse LU of the same discrete operator
+(:class:`~mics_core.linear.direct.DirectPoissonSolver`, same zero-mean normalisation of φ), then C-HSMAC continues
+as above — normally it finds max|D| < D₀ at once and stops; otherwise it iterates with Bi-CGSTAB.
+
 Ghost cells of p after :func:`project` [choice]: periodic copy; even reflection at walls and
 inlets (∂p/∂n = 0); odd reflection at outflow sides (p = 0 on the face).
 """
@@ -46,6 +51,7 @@ import numpy as np
 from .boundary import BoundaryConditions, BoundaryKind, InletProfile
 from .grid import GHOST, Grid
 from .kernels import pressure_kernels as pk
+from .linear.direct import DirectPoissonSolver
 from .linear.hierarchy import side_codes
 from .linear.poisson import PoissonSolver
 from .parameters import FaceInterpolation, Preconditioner, PressureSettings
@@ -303,3 +309,53 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
         h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs,
         s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients))
     return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))
+
+
+def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
+                   boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
+                   workspace: PressureWorkspace, direct: DirectPoissonSolver) -> PressureReport:
+    """C-HSMAC whose first solve is exact: :func:`project` with φ⁰ from a sparse LU of the operator.
+
+    One exact solve of ∇·(β∇φ) = D⁰/Δt (:class:`~mics_core.linear.direct.DirectPoissonSolver`, zero-mean φ when
+    singular), p ← p + φ, û ← û − Δt β_f δφ/δx|_f; then :func:`project` continues from there without
+    re-discretising: it checks the same criterion max|div û| < D₀ and, should it not be met (round-off of a badly
+    conditioned operator, an incompatible domain), iterates with Bi-CGSTAB as usual. ``converged`` has the meaning
+    of :func:`project`'s: max|div û| < D₀ after the last update.
+
+    Parameters
+    ----------
+    face_velocity, pressure, beta, grid, boundaries, time_step, settings
+        As :func:`project`.
+    workspace : PressureWorkspace
+        The caller's own workspace whose solver coefficients are already those of ``beta``
+        (``workspace.solver.set_coefficients(beta)``), used by the fallback iterations.
+    direct : DirectPoissonSolver
+        The factorisation of that same operator.
+
+    Returns
+    -------
+    PressureReport
+        ``outer_iterations`` counts the direct solve (1, or 0 when û⁰ already met D₀) plus the Bi-CGSTAB solves
+        of the continuation; ``inner_iterations`` counts Bi-CGSTAB iterations only (0 when the direct solve was
+        enough).
+    """
+    ws = workspace
+    nx, ny = grid.nx, grid.ny
+    dt = float(time_step)
+    solves = 0
+    max_divergence = pk.projection_rhs(face_velocity, nx, ny, ws.spacing, dt, direct.singular, ws.divergence,
+                                       ws.solver.rhs)
+    if max_divergence >= settings.divergence_tolerance and settings.max_outer_iterations > 0:
+        direct.solve(ws.solver.rhs, ws.phi)
+        pk.apply_correction(face_velocity, pressure, ws.phi, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt)
+        solves = 1
+    s = ws.solver
+    h = s.hierarchy
+    outer, inner, max_divergence = pk.chsmac(
+        face_velocity, pressure, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt, float(settings.divergence_tolerance),
+        float(settings.solver_tolerance), float(settings.tightening), int(settings.max_outer_iterations) - solves,
+        int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims, h.two_colour,
+        h.neighbour, h.parent, h.slot_kind, h.factor, h.boundary_factor, h.weight, h.boundary_weight, h.diagonal,
+        h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi, ws.divergence, False)
+    return PressureReport(solves + int(outer), int(inner), float(max_divergence),
+                          bool(max_divergence < settings.divergence_tolerance))

@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -74,9 +75,32 @@ from .kernels import constraint_kernels as _ckernels
 from .kernels import particle_kernels as _pkernels
 from .kernels import pressure_kernels as _prkernels
 from .kernels.fluid_kernels import courant_and_finite
+from .linear.direct import DirectPoissonSolver
 from .parameters import ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, SolverSettings
 from .state import FlowState, ParticleSet
 from .step import FluidWorkspace, StepReport, predict, rates
+
+
+class HeldPressureSolve(Enum):
+    """How the held-particle fast path (:class:`HoldCache`) solves its pressure equation (docs/method.md §4.3, §8b).
+
+    With every particle fixed the operator ∇·(β̃∇φ) of the projection is the same every step, so it can be factored.
+
+    DIRECT (default): a sparse LU of the operator (SuperLU, :class:`~mics_core.linear.direct.DirectPoissonSolver`),
+        factored when the cache is built (≈ 5 ms at 48 × 40 cells), makes the first C-HSMAC solve exact: one solve
+        of ≈ 0.1 ms per step instead of ≈ 2 C-HSMAC × 9 Bi-CGSTAB iterations. C-HSMAC then checks max|div û| < D₀
+        as usual and continues with Bi-CGSTAB if it is not met (:func:`mics_core.pressure.project_direct`; measured:
+        always met, max|div û| ≈ 1e-13 1/s against D₀ = 1e-6 1/s). Measured against ITERATIVE on the paper's case at
+        8 cells per d (docs/validation.md §7.7; 7411 held steps up to the Courant guard, and 20 000 steps at
+        ν = 1e-3 m²/s): largest relative differences over the run 2e-7 in the held grain's drag and lift [N/m],
+        5e-8 in the velocity [m/s], 1.5e-6 of the pressure range [Pa] (open, partly covered and covered cells alike)
+        — exactly ITERATIVE's own distance to a run with a 1000 times tighter D₀, from which DIRECT is ≤ 1e-8 away.
+    ITERATIVE: C-HSMAC with multigrid-preconditioned Bi-CGSTAB, as every other step; the fast path's results are
+        then bit for bit those of the general constrained step (tests/test_hold_phase.py).
+    """
+
+    DIRECT = "direct"
+    ITERATIVE = "iterative"
 
 
 @dataclass(frozen=True)
@@ -94,6 +118,8 @@ class CouplingSettings:
     wall_friction : coefficient of the wall shear on the fluid part of partially covered cells
         (:func:`_wall_friction_increment`; 2 = linear profile, 0 = none) [1].
     added_mass_coefficient : C_a of the relaxation weight w = m/(m + C_a ρ_f V) [1].
+    held_pressure_solve : the pressure solve of the held-particle fast path (:class:`HeldPressureSolve`, default
+        DIRECT); the general step always iterates.
     """
 
     max_iterations: int = 30
@@ -103,6 +129,7 @@ class CouplingSettings:
     absolute_velocity_tolerance: float = 1.0e-12
     coefficient_floor: float = 1.0e-6
     added_mass_coefficient: float = 1.0
+    held_pressure_solve: HeldPressureSolve = HeldPressureSolve.DIRECT
 
 
 @dataclass(frozen=True)
@@ -272,7 +299,9 @@ class HoldCache:
     every step. It is rebuilt whenever :meth:`matches` fails: other positions, diameters or densities, other boundary
     conditions, fluid, Δt, face interpolation, preconditioner or coupling settings, or a mixture ρ or μ on the grid that
     is not the one the cache was built with. The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its
-    own (the shared one is re-discretised by every other projection), so its operator can be kept.
+    own (the shared one is re-discretised by every other projection), so its operator can be kept; with
+    ``HeldPressureSolve.DIRECT`` (the default) that operator is also factored once (``direct``, a
+    :class:`~mics_core.linear.direct.DirectPoissonSolver`), rebuilt with the cache.
     """
 
     def __init__(self, state: FlowState, particles: ParticleSet, grid: Grid, boundaries: BoundaryConditions,
@@ -335,6 +364,11 @@ class HoldCache:
         self.cubic = settings.face_interpolation is FaceInterpolation.CUBIC
         self.pressure_workspace = _pressure.PressureWorkspace(grid, boundaries, settings.pressure.preconditioner)
         self.operator_ready = False  # the own workspace's operator is built by the first projection
+        self.direct = None  # the LU of that operator (HeldPressureSolve.DIRECT)
+        if coupling.held_pressure_solve is HeldPressureSolve.DIRECT:
+            self.pressure_workspace.solver.set_coefficients(self.beta_solve)
+            self.operator_ready = True
+            self.direct = DirectPoissonSolver(self.pressure_workspace.solver.hierarchy, grid.cells)
         self.contact_parameters = None  # (parameters, (sub-steps, sub-step, contact duration)) of the last DEM call
         self.contact_substeps = None
         # per-step buffers
@@ -373,7 +407,9 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     The general step with U = 0 known: one projection, no body-velocity iteration, the geometry of
     :class:`HoldCache` instead of recomputing it, no geometry update (nothing moves: ρ, μ, the coverage and the fluid
     parts stay; the fully covered cells get the bodies' zero velocity). Same arithmetic in the same order as the
-    general step, so flow, pressure and forces are bit for bit those of the general step (tests/test_hold_phase.py).
+    general step, so with ``HeldPressureSolve.ITERATIVE`` flow, pressure and forces are bit for bit those of the
+    general step (tests/test_hold_phase.py); with DIRECT the projection's first solve is exact
+    (:func:`mics_core.pressure.project_direct`) and the results agree to the iterative solver's tolerance.
     """
     cache = ws.hold
     if cache is None or not cache.matches(state, particles, boundaries, fluid, settings, coupling):
@@ -399,9 +435,14 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     if timer is not None:
         timer.lap("constraint_setup")
 
-    pr = _pressure.project(state.face_velocity, state.pressure, cache.beta_solve, grid, boundaries, dt,
-                           settings.pressure, cache.pressure_workspace, refresh_coefficients=not cache.operator_ready)
-    cache.operator_ready = True
+    if cache.direct is not None:
+        pr = _pressure.project_direct(state.face_velocity, state.pressure, cache.beta_solve, grid, boundaries, dt,
+                                      settings.pressure, cache.pressure_workspace, cache.direct)
+    else:
+        pr = _pressure.project(state.face_velocity, state.pressure, cache.beta_solve, grid, boundaries, dt,
+                               settings.pressure, cache.pressure_workspace,
+                               refresh_coefficients=not cache.operator_ready)
+        cache.operator_ready = True
     if timer is not None:
         timer.lap("pressure")
 

@@ -1,9 +1,11 @@
 """The held-particle fast path of the constrained coupling (mics_core.rigid_constraint.HoldCache, issue 11 item 6).
 
 With every particle fixed the constrained step skips the body-velocity iteration, the geometry update and the DEM
-sub-steps and reuses the step-n geometry, β̃ and the multigrid operator. It evaluates the general step's arithmetic in
-the same order, so the hold must give the *same* flow and forces bit for bit as the general step
-(``ConstraintWorkspace.hold_cache = False``), and releasing a particle must switch it off and move the particle again.
+sub-steps and reuses the step-n geometry, β̃ and the multigrid operator. With ``HeldPressureSolve.ITERATIVE`` it
+evaluates the general step's arithmetic in the same order, so the hold must give the *same* flow and forces bit for
+bit as the general step (``ConstraintWorkspace.hold_cache = False``), and releasing a particle must switch it off and
+move the particle again. With the default ``HeldPressureSolve.DIRECT`` (a sparse LU of the fixed operator) it must
+agree with ITERATIVE to the iterative solver's tolerance.
 """
 
 from __future__ import annotations
@@ -17,17 +19,25 @@ from mics_core import contacts
 from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene
 from mics_core.coupled_simulation import CoupledSimulation
 from mics_core.forcing import Forcing
+from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve
 from mics_core.scene import Motion
 
 CASE = IncipientMotionCase(cells_per_diameter=8)
 SETUP = build(CASE)
 
 
-def _held_run(fast: bool) -> CoupledSimulation:
-    """The paper's case with every disc fixed, forced by its ΔP from rest; the fast path on or off."""
+def _held_run(fast: bool, solve: HeldPressureSolve = HeldPressureSolve.ITERATIVE,
+              divergence_tolerance: float | None = None) -> CoupledSimulation:
+    """The paper's case with every disc fixed, forced by its ΔP from rest; the fast path on or off, its pressure solve,
+    and optionally another C-HSMAC divergence tolerance D₀ [1/s]."""
     held = scene(CASE, SETUP)
+    settings = held.settings
+    if divergence_tolerance is not None:
+        settings = dataclasses.replace(settings, pressure=dataclasses.replace(
+            settings.pressure, divergence_tolerance=divergence_tolerance))
     held = held.with_changes(particles=tuple(dataclasses.replace(d, motion=Motion.FIXED) for d in held.particles),
-                             forcing=Forcing.constant_pressure_drop(SETUP.pressure_drop))
+                             forcing=Forcing.constant_pressure_drop(SETUP.pressure_drop), settings=settings,
+                             coupling=CouplingSettings(held_pressure_solve=solve))
     simulation = CoupledSimulation(held)
     simulation.workspace.constraint.hold_cache = fast
     return simulation
@@ -100,6 +110,43 @@ def test_hold_cache_follows_a_moved_fixed_particle():
     for _ in range(5):
         _assert_same(fast, general, _step(fast), _step(general))
     assert fast.workspace.constraint.hold is not first_cache
+
+
+def test_direct_held_pressure_solve_agrees_with_the_iterative_one_to_its_tolerance():
+    """DIRECT (one exact solve by the LU of the fixed operator) against ITERATIVE (C-HSMAC, Bi-CGSTAB) over 100 held
+    steps of the paper's case, and both against ITERATIVE with D₀ a thousand times tighter (I').
+
+    Why these tolerances: ITERATIVE stops when max|div û| < D₀ = 1e-6 1/s; relative to the flow's divergence scale
+    max|u|/Δx ≈ 0.3 m/s / 1.25 mm = 240 1/s that is ≈ 4e-9 per step, so over 100 steps the two solutions may drift
+    apart by up to ≈ 4e-7 of the flow (measured: 1.3e-8 of the force, 3e-8 of the velocity, 1.5e-7 of the pressure
+    range). The bound asserted is 1e-6. That the difference *is* the iterative solver's error is checked directly:
+    DIRECT is at least ten times closer to I' than ITERATIVE is (measured 25–440 times), in every compared quantity.
+    """
+    runs = {"direct": _held_run(True, HeldPressureSolve.DIRECT), "iterative": _held_run(True),
+            "tight": _held_run(True, HeldPressureSolve.ITERATIVE, divergence_tolerance=1e-9)}
+    k = SETUP.mobile_index
+    grid = SETUP.grid
+    worst = {pair: np.zeros(4) for pair in (("direct", "iterative"), ("direct", "tight"), ("iterative", "tight"))}
+    for _ in range(100):
+        reports = {name: run.advance() for name, run in runs.items()}
+        rd = reports["direct"].fluid
+        assert rd.pressure_converged and rd.max_divergence < CASE.pressure.divergence_tolerance
+        assert rd.outer_iterations == 1 and rd.inner_iterations == 0  # the exact solve met D₀ alone
+        force_scale = np.abs(reports["iterative"].forces.fluid_force[k]).max()
+        speed = np.abs(grid.interior(runs["iterative"].state.velocity)).max()
+        p_ref = grid.interior(runs["iterative"].state.pressure)
+        pressure_scale = p_ref.max() - p_ref.min()
+        for (a, b), values in worst.items():
+            ra, rb = runs[a], runs[b]
+            difference = np.array([
+                np.abs(reports[a].forces.fluid_force[k] - reports[b].forces.fluid_force[k]).max() / force_scale,
+                np.abs(grid.interior(ra.state.velocity) - grid.interior(rb.state.velocity)).max() / speed,
+                np.abs(grid.interior(ra.state.pressure) - grid.interior(rb.state.pressure)).max() / pressure_scale,
+                np.abs(reports[a].equation_15_force[k] - reports[b].equation_15_force[k]).max() / force_scale])
+            np.maximum(values, difference, out=values)
+    assert runs["direct"].workspace.constraint.hold.direct is not None
+    assert np.all(worst[("direct", "iterative")] <= 1e-6), worst
+    assert np.all(worst[("direct", "tight")] <= 0.1 * worst[("iterative", "tight")]), worst
 
 
 def test_all_fixed_contact_shortcut_matches_the_sub_step_kernel(monkeypatch):

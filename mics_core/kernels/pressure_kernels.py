@@ -320,3 +320,45 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
         tolerance *= tightening
     fill_pressure_ghosts(pressure, g, nx, ny, codes)
     return outer, inner, max_div
+
+
+@njit(cache=True)
+def projection_rhs(face_velocity, nx, ny, spacing, time_step, singular, div, rhs):
+    """D = div û into ``div`` and the right-hand side b = −ΔV D/Δt of one C-HSMAC solve into ``rhs``.
+
+    The first half of one :func:`chsmac` iteration, same arithmetic: b_c = −(ΔV/Δt) D_c with c = i·ny + j, projected
+    to zero mean when ``singular`` (no outflow side).
+
+    Returns
+    -------
+    max_divergence : float — max |D| [1/s].
+    """
+    n = nx * ny
+    divergence(face_velocity, nx, ny, spacing, div)
+    max_div = max_abs(div)
+    scale = -spacing[0] * spacing[1] / time_step
+    mean = 0.0
+    for i in range(nx):
+        for j in range(ny):
+            v = scale * div[i, j]
+            rhs[i * ny + j] = v
+            mean += v
+    if singular:
+        mean /= n
+        for c in range(n):
+            rhs[c] -= mean
+    return max_div
+
+
+@njit(cache=True)
+def apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, codes, time_step):
+    """The second half of one :func:`chsmac` iteration: p ← p + φ, û ← û − Δt β_f δφ/δx|_f.
+
+    ``phi`` is the solution (nx·ny,) of the solve (zero mean already when singular); ``pressure`` is padded, its
+    ghosts are not refilled here.
+    """
+    phi2 = phi.reshape((nx, ny))
+    for i in range(nx):
+        for j in range(ny):
+            pressure[g + i, g + j] += phi2[i, j]
+    add_face_gradient(face_velocity, phi2, 0, beta, nx, ny, spacing, codes, -time_step)

@@ -1,0 +1,81 @@
+"""Sparse direct solve of the pressure equation (mics_core.linear.direct, docs/method.md §4.3).
+
+The assembled matrix must be the matrix-free operator of the iterative solver (applied to random vectors: equal to
+round-off) for every boundary kind, including the held grain's floored coefficient (contrast 10⁶); its solution must
+be the iterative solver's converged one, with the same zero-mean normalisation in the singular case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mics_core.boundary import BoundaryConditions, Side
+from mics_core.grid import Grid
+from mics_core.kernels import linear_kernels as lk
+from mics_core.linear.direct import DirectPoissonSolver
+from mics_core.linear.poisson import PoissonSolver
+from mics_core.parameters import Preconditioner
+from mics_core.pressure import face_coefficients
+
+BOUNDARIES = {
+    "channel": BoundaryConditions.periodic_channel(),
+    "free-slip-lid": BoundaryConditions(Side.periodic(), Side.periodic(), Side.no_slip(), Side.free_slip()),
+    "wall-outflow": BoundaryConditions(Side.no_slip(), Side.outflow(), Side.no_slip(), Side.free_slip()),
+    "inlet-outflow": BoundaryConditions(Side.inlet(0.1), Side.outflow(), Side.no_slip(), Side.no_slip()),
+    "periodic": BoundaryConditions.fully_periodic(),
+    "all-outflow": BoundaryConditions(Side.outflow(), Side.outflow(), Side.outflow(), Side.outflow()),
+}
+
+
+def held_like_beta(grid: Grid, boundaries: BoundaryConditions, rng) -> np.ndarray:
+    """β of a random density field, floored to 10⁻⁶ of itself inside a disc (the held grain's β̃ contrast)."""
+    rho = grid.new_scalar(1.0)
+    grid.interior(rho)[...] = rng.uniform(1000.0, 2500.0, grid.shape)
+    beta = face_coefficients(rho, grid, boundaries)
+    x = np.arange(grid.nx + 1)[:, None] / grid.nx - 0.5
+    y = np.arange(grid.ny + 1)[None, :] / grid.ny - 0.5
+    beta[:, (x ** 2 + y ** 2 < 0.06)] *= 1e-6
+    return beta
+
+
+def solvers(shape, boundaries, rng):
+    grid = Grid(shape[0], shape[1], 1.25e-3 * shape[0], 1.25e-3 * shape[1])
+    iterative = PoissonSolver(grid, boundaries, Preconditioner.MULTIGRID)
+    iterative.set_coefficients(held_like_beta(grid, boundaries, rng))
+    return grid, iterative, DirectPoissonSolver(iterative.hierarchy, grid.cells)
+
+
+@pytest.mark.parametrize("shape", [(48, 40), (13, 10), (5, 4)], ids=["48x40", "odd", "smallest"])
+@pytest.mark.parametrize("name", list(BOUNDARIES))
+def test_matrix_equals_the_matrix_free_operator(name, shape):
+    rng = np.random.default_rng(7)
+    grid, iterative, direct = solvers(shape, BOUNDARIES[name], rng)
+    h = iterative.hierarchy
+    assert direct.singular == iterative.singular
+    for _ in range(3):
+        x = rng.standard_normal(grid.cells)
+        matrix_free = np.zeros(h.total_cells)
+        lk.apply_operator(x, matrix_free, 0, grid.nx, grid.ny, h.neighbour, h.weight, h.diagonal)
+        assembled = direct.matrix @ x
+        scale = np.abs(matrix_free[: grid.cells]).max()
+        np.testing.assert_allclose(assembled, matrix_free[: grid.cells], rtol=0.0, atol=1e-14 * scale)
+    assert abs(direct.matrix - direct.matrix.T).max() == 0.0  # M is symmetric (the gauge relies on 1ᵀM = 0)
+
+
+@pytest.mark.parametrize("name", ["channel", "periodic", "inlet-outflow", "wall-outflow"])
+def test_direct_solution_is_the_converged_iterative_one(name):
+    rng = np.random.default_rng(11)
+    grid, iterative, direct = solvers((48, 40), BOUNDARIES[name], rng)
+    rhs = rng.standard_normal(grid.shape)
+    reference, stats = iterative.solve(rhs, tolerance=1e-10, max_iterations=2000)
+    assert stats.converged
+    b = -grid.cell_volume * rhs.ravel()  # the finite-volume form M φ = −ΔV b of the iterative solver
+    if direct.singular:
+        b -= b.mean()
+    phi = direct.solve(b.copy(), np.zeros(grid.cells))
+    if direct.singular:
+        assert abs(phi.mean()) <= 1e-14 * np.abs(phi).max()  # the iterative solver's normalisation
+    np.testing.assert_allclose(phi, reference.ravel(), rtol=0.0, atol=1e-9 * np.abs(reference).max())
+    residual = direct.matrix @ phi - b
+    assert np.abs(residual).max() <= 1e-10 * np.abs(b).max()
