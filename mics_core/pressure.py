@@ -342,20 +342,20 @@ def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.nda
     ws = workspace
     nx, ny = grid.nx, grid.ny
     dt = float(time_step)
-    solves = 0
-    max_divergence = pk.projection_rhs(face_velocity, nx, ny, ws.spacing, dt, direct.singular, ws.divergence,
-                                       ws.solver.rhs)
-    if max_divergence >= settings.divergence_tolerance and settings.max_outer_iterations > 0:
-        direct.solve(ws.solver.rhs, ws.phi)
-        pk.apply_correction(face_velocity, pressure, ws.phi, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt)
-        solves = 1
-    s = ws.solver
-    h = s.hierarchy
-    outer, inner, max_divergence = pk.chsmac(
-        face_velocity, pressure, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt, float(settings.divergence_tolerance),
-        float(settings.solver_tolerance), float(settings.tightening), int(settings.max_outer_iterations) - solves,
-        int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims, h.two_colour,
-        h.neighbour, h.parent, h.slot_kind, h.factor, h.boundary_factor, h.weight, h.boundary_weight, h.diagonal,
-        h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi, ws.divergence, False)
-    return PressureReport(solves + int(outer), int(inner), float(max_divergence),
-                          bool(max_divergence < settings.divergence_tolerance))
+    tolerance = float(settings.divergence_tolerance)
+    max_outer = int(settings.max_outer_iterations)
+    solves, max_divergence = pk.direct_projection(
+        face_velocity, pressure, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt, tolerance, max_outer,
+        direct.singular, direct.gauge, *direct.factors, ws.divergence, ws.solver.rhs, direct.work, ws.phi)
+    outer = inner = 0
+    if max_divergence >= tolerance and max_outer > solves:  # not met by the exact solve: C-HSMAC continues
+        s = ws.solver
+        h = s.hierarchy
+        outer, inner, max_divergence = pk.chsmac(
+            face_velocity, pressure, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt, tolerance,
+            float(settings.solver_tolerance), float(settings.tightening), max_outer - solves,
+            int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims,
+            h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor, h.boundary_factor, h.weight,
+            h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi,
+            ws.divergence, False)
+    return PressureReport(int(solves) + int(outer), int(inner), float(max_divergence), bool(max_divergence < tolerance))

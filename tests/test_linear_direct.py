@@ -1,8 +1,10 @@
-"""Sparse direct solve of the pressure equation (mics_core.linear.direct, docs/method.md §4.3).
+"""Sparse direct solve of the pressure equation (mics_core.linear.direct, docs/method.md §4.3) and the projection
+that uses it (mics_core.pressure.project_direct).
 
 The assembled matrix must be the matrix-free operator of the iterative solver (applied to random vectors: equal to
 round-off) for every boundary kind, including the held grain's floored coefficient (contrast 10⁶); its solution must
-be the iterative solver's converged one, with the same zero-mean normalisation in the singular case.
+be the iterative solver's converged one, with the same zero-mean normalisation in the singular case. The projection
+must meet D₀ with one exact solve, and continue with Bi-CGSTAB (or report non-convergence) when it does not.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from mics_core.kernels import linear_kernels as lk
 from mics_core.linear.direct import DirectPoissonSolver
 from mics_core.linear.poisson import PoissonSolver
 from mics_core.parameters import Preconditioner
-from mics_core.pressure import face_coefficients
+from mics_core.pressure import PressureWorkspace, face_coefficients, project, project_direct
+from mics_core.parameters import PressureSettings
 
 BOUNDARIES = {
     "channel": BoundaryConditions.periodic_channel(),
@@ -79,3 +82,56 @@ def test_direct_solution_is_the_converged_iterative_one(name):
     np.testing.assert_allclose(phi, reference.ravel(), rtol=0.0, atol=1e-9 * np.abs(reference).max())
     residual = direct.matrix @ phi - b
     assert np.abs(residual).max() <= 1e-10 * np.abs(b).max()
+
+
+def _projection_problem(name, seed=5):
+    rng = np.random.default_rng(seed)
+    boundaries = BOUNDARIES[name]
+    grid, iterative, direct = solvers((48, 40), boundaries, rng)
+    beta = held_like_beta(grid, boundaries, np.random.default_rng(7))
+    workspace = PressureWorkspace(grid, boundaries, Preconditioner.MULTIGRID)
+    workspace.solver.set_coefficients(beta)
+    direct = DirectPoissonSolver(workspace.solver.hierarchy, grid.cells)
+    faces = 0.1 * rng.standard_normal((2, grid.nx + 1, grid.ny + 1))
+    for axis, n in ((0, grid.nx), (1, grid.ny)):  # one value on a periodic end face; walls and inlets closed
+        ends = (np.s_[0, 0], np.s_[0, n]) if axis == 0 else (np.s_[1, :, 0], np.s_[1, :, n])
+        faces[ends[0]] = faces[ends[1]] if boundaries.periodic(axis) else 0.0
+        if not boundaries.periodic(axis):
+            faces[ends[1]] = 0.0
+    faces[0, :, grid.ny] = 0.0
+    faces[1, grid.nx, :] = 0.0
+    return grid, boundaries, beta, workspace, direct, faces
+
+
+@pytest.mark.parametrize("name", ["channel", "inlet-outflow"])
+def test_direct_projection_meets_the_divergence_tolerance_with_one_solve(name):
+    grid, boundaries, beta, workspace, direct, faces = _projection_problem(name)
+    settings = PressureSettings()
+    face_direct, pressure_direct = faces.copy(), grid.new_scalar()
+    report = project_direct(face_direct, pressure_direct, beta, grid, boundaries, 1e-3, settings, workspace, direct)
+    assert report.converged and report.max_divergence < settings.divergence_tolerance
+    assert (report.outer_iterations, report.inner_iterations) == (1, 0)
+    face_tight, pressure_tight = faces.copy(), grid.new_scalar()
+    tight = project(face_tight, pressure_tight, beta, grid, boundaries, 1e-3,
+                    PressureSettings(divergence_tolerance=1e-12), PressureWorkspace(grid, boundaries))
+    assert tight.converged
+    np.testing.assert_allclose(face_direct, face_tight, rtol=0.0, atol=1e-10 * np.abs(faces).max())
+    p_tight = grid.interior(pressure_tight)
+    np.testing.assert_allclose(grid.interior(pressure_direct), p_tight, rtol=0.0, atol=1e-8 * np.ptp(p_tight))
+
+
+def test_direct_projection_continues_iteratively_when_the_exact_solve_misses():
+    """An LU of another operator (β halved in the bodies' place) leaves a divergence above D₀: C-HSMAC must
+    continue with Bi-CGSTAB on the right operator and converge; with D₀ = 0 it must report non-convergence."""
+    grid, boundaries, beta, workspace, direct, faces = _projection_problem("channel")
+    wrong = PressureWorkspace(grid, boundaries)
+    wrong.solver.set_coefficients(0.5 * beta)
+    wrong_direct = DirectPoissonSolver(wrong.solver.hierarchy, grid.cells)
+    settings = PressureSettings()
+    face, pressure = faces.copy(), grid.new_scalar()
+    report = project_direct(face, pressure, beta, grid, boundaries, 1e-3, settings, workspace, wrong_direct)
+    assert report.converged and report.max_divergence < settings.divergence_tolerance
+    assert report.outer_iterations > 1 and report.inner_iterations > 0
+    never = PressureSettings(divergence_tolerance=0.0, max_outer_iterations=3)
+    report = project_direct(faces.copy(), grid.new_scalar(), beta, grid, boundaries, 1e-3, never, workspace, direct)
+    assert not report.converged and report.outer_iterations == 3

@@ -503,3 +503,39 @@ def remove_mean(x, n):
     m /= n
     for c in range(n):
         x[c] -= m
+
+
+# -- direct solve ----------------------------------------------------------------------------------
+@njit(cache=True)
+def triangular_solve(lower_start, lower_index, lower_value, upper_start, upper_index, upper_value, inverse_diagonal,
+                     row_permutation, column_permutation, rhs, work, out):
+    """x with A x = rhs from a factorisation Pr A Pc = L U (``scipy.sparse.linalg.splu``'s convention).
+
+    Parameters
+    ----------
+    lower_start, lower_index, lower_value : CSR arrays of the strictly lower part of L (L has a unit diagonal).
+    upper_start, upper_index, upper_value : CSR arrays of the strictly upper part of U.
+    inverse_diagonal : (N,) float64 — 1/U_ii.
+    row_permutation, column_permutation : (N,) int64 — ``perm_r`` and ``perm_c`` of SuperLU:
+        (Pr b)[perm_r[i]] = b_i and x_i = y[perm_c[i]].
+    rhs : (N,) float64
+    work : (N,) float64, scratch
+    out : (N,) float64 — receives x.
+
+    Row-oriented forward and backward substitution (each unknown one gathered sum, in ascending column order).
+    """
+    n = rhs.shape[0]
+    for i in range(n):
+        work[row_permutation[i]] = rhs[i]
+    for i in range(n):
+        acc = work[i]
+        for k in range(lower_start[i], lower_start[i + 1]):
+            acc -= lower_value[k] * work[lower_index[k]]
+        work[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = work[i]
+        for k in range(upper_start[i], upper_start[i + 1]):
+            acc -= upper_value[k] * work[upper_index[k]]
+        work[i] = acc * inverse_diagonal[i]
+    for i in range(n):
+        out[i] = work[column_permutation[i]]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .linear_kernels import bicgstab, remove_mean, update_coefficients
+from .linear_kernels import bicgstab, remove_mean, triangular_solve, update_coefficients
 
 PERIODIC, FIXED, OUTFLOW = 0, 1, 2
 
@@ -362,3 +362,36 @@ def apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, cod
         for j in range(ny):
             pressure[g + i, g + j] += phi2[i, j]
     add_face_gradient(face_velocity, phi2, 0, beta, nx, ny, spacing, codes, -time_step)
+
+
+@njit(cache=True)
+def direct_projection(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
+                      max_outer, singular, gauge, lower_start, lower_index, lower_value, upper_start, upper_index,
+                      upper_value, inverse_diagonal, row_permutation, column_permutation, div, rhs, work, phi):
+    """One C-HSMAC iteration with an exact solve (docs/method.md §4.3), in place on ``face_velocity`` and ``pressure``.
+
+    D = div û; if max|D| ≥ D₀ and ``max_outer`` ≥ 1: b = −ΔV D/Δt (zero mean when ``singular``, its ``gauge`` entry
+    then 0, the dropped equation of :class:`mics_core.linear.direct.DirectPoissonSolver`), φ = M⁻¹ b by
+    :func:`~mics_core.kernels.linear_kernels.triangular_solve` on the LU factors (zero mean when singular),
+    p ← p + φ, û ← û − Δt β_f δφ/δx|_f, and D recomputed. Ghosts of p refilled.
+
+    Returns
+    -------
+    solves : int — 0 or 1
+    max_divergence : float — max|div û| after the update [1/s]
+    """
+    max_div = projection_rhs(face_velocity, nx, ny, spacing, time_step, singular, div, rhs)
+    solves = 0
+    if max_div >= divergence_tolerance and max_outer >= 1:
+        if singular:
+            rhs[gauge] = 0.0
+        triangular_solve(lower_start, lower_index, lower_value, upper_start, upper_index, upper_value,
+                         inverse_diagonal, row_permutation, column_permutation, rhs, work, phi)
+        if singular:
+            remove_mean(phi, nx * ny)
+        apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, codes, time_step)
+        divergence(face_velocity, nx, ny, spacing, div)
+        max_div = max_abs(div)
+        solves = 1
+    fill_pressure_ghosts(pressure, g, nx, ny, codes)
+    return solves, max_div

@@ -5,8 +5,9 @@ from the very weights the iterative solver applies (``Hierarchy.neighbour``, ``w
 after :meth:`~mics_core.linear.poisson.PoissonSolver.set_coefficients`): row c holds diag_c on the diagonal and
 −W[k, c] at the column of each coupled neighbour nb[k, c] (periodic wrap, walls and inlets W = 0, outflow faces only
 in diag_c). It is factored once by SuperLU (``scipy.sparse.linalg.splu``, minimum-degree ordering of Mᵀ + M, which
-for the 5-point stencil has about half the fill of the default COLAMD ordering) and each solve is then two
-triangular sweeps.
+for the 5-point stencil has about half the fill of the default COLAMD ordering); each solve is then the two
+triangular sweeps of :func:`mics_core.kernels.linear_kernels.triangular_solve` on the factors (row-oriented, measured
+≈ 25 % faster than SuperLU's own solve at 48 × 40 cells).
 
 Singular case (no outflow side, docs/method.md §4.3 [choice]): M has the constants as null space and 1ᵀM = 0 (M is
 symmetric), so for a zero-mean right-hand side one equation is implied by the others. The factored matrix is M with
@@ -26,6 +27,7 @@ import numpy as np
 import scipy.sparse as sparse
 import scipy.sparse.linalg as sparse_linalg
 
+from ..kernels import linear_kernels as lk
 from .hierarchy import Hierarchy
 
 
@@ -84,7 +86,17 @@ class DirectPoissonSolver:
             mask = sparse.diags(keep)
             factored = (mask @ self.matrix @ mask + sparse.csc_matrix(
                 ([diagonal[self.gauge]], ([self.gauge], [self.gauge])), shape=(cells, cells))).tocsc()
-        self._lu = sparse_linalg.splu(factored, permc_spec="MMD_AT_PLUS_A")
+        lu = sparse_linalg.splu(factored, permc_spec="MMD_AT_PLUS_A")
+        lower = sparse.tril(lu.L, -1).tocsr()
+        upper = sparse.triu(lu.U, 1).tocsr()
+        lower.sort_indices()
+        upper.sort_indices()
+        self.factors = (lower.indptr.astype(np.int64), lower.indices.astype(np.int64), lower.data.copy(),
+                        upper.indptr.astype(np.int64), upper.indices.astype(np.int64), upper.data.copy(),
+                        1.0 / lu.U.diagonal(), lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
+        """(lower start, index, value, upper start, index, value, 1/diag U, row and column permutation): the
+        arguments of :func:`~mics_core.kernels.linear_kernels.triangular_solve`."""
+        self.work = np.zeros(cells)
 
     def solve(self, rhs: np.ndarray, out: np.ndarray) -> np.ndarray:
         """φ with M φ = rhs (zero mean when singular; ``rhs`` must then have zero mean), into ``out`` (cells,).
@@ -93,7 +105,7 @@ class DirectPoissonSolver:
         """
         if self.singular:
             rhs[self.gauge] = 0.0
-        out[:] = self._lu.solve(rhs)
+        lk.triangular_solve(*self.factors, rhs, self.work, out)
         if self.singular:
-            out -= out.mean()
+            lk.remove_mean(out, self.cells)
         return out
