@@ -395,9 +395,8 @@ class HoldCache:
 
 def _face_acceleration(cache: HoldCache, grid: Grid, pressure: np.ndarray, beta: np.ndarray, out: np.ndarray) -> None:
     """:func:`mics_core.pressure.pressure_face_acceleration` with the cached boundary codes and mean gradient."""
-    out.fill(0.0)
-    _prkernels.add_face_gradient(out, pressure, GHOST, beta, grid.nx, grid.ny, cache.spacing, cache.codes, -1.0)
-    _prkernels.add_face_constant(out, beta, grid.nx, grid.ny, cache.codes, cache.mean_gradient, 0.0)
+    _prkernels.pressure_face_acceleration(out, pressure, GHOST, beta, grid.nx, grid.ny, cache.spacing, cache.codes,
+                                          cache.mean_gradient)
 
 
 def _held_step(state, particles, contact_state, grid, boundaries, fluid, settings, contact_parameters, fws, coverage,

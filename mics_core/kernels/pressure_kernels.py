@@ -395,3 +395,15 @@ def direct_projection(face_velocity, pressure, beta, g, nx, ny, spacing, codes, 
         solves = 1
     fill_pressure_ghosts(pressure, g, nx, ny, codes)
     return solves, max_div
+
+
+@njit(cache=True)
+def pressure_face_acceleration(out, pressure, g, beta, nx, ny, spacing, codes, mean_gradient):
+    """out_f = −β_f δp/δx|_f + β_f G_a on every face (``out`` zeroed first; faces with a fixed normal velocity 0).
+
+    :func:`add_face_gradient` (scale −1) and :func:`add_face_constant` (``mean_gradient`` = (G_x, G_y) [Pa/m]) on a
+    zeroed array in one call: the arithmetic of :func:`mics_core.pressure.pressure_face_acceleration`.
+    """
+    out[...] = 0.0
+    add_face_gradient(out, pressure, g, beta, nx, ny, spacing, codes, -1.0)
+    add_face_constant(out, beta, nx, ny, codes, mean_gradient, 0.0)
