@@ -317,9 +317,10 @@ def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.nda
     """C-HSMAC whose first solve is exact: :func:`project` with φ⁰ from a sparse LU of the operator.
 
     One exact solve of ∇·(β∇φ) = D⁰/Δt (:class:`~mics_core.linear.direct.DirectPoissonSolver`, zero-mean φ when
-    singular), p ← p + φ, û ← û − Δt β_f δφ/δx|_f; then :func:`project` continues from there without
-    re-discretising: it checks the same criterion max|div û| < D₀ and, should it not be met (round-off of a badly
-    conditioned operator, an incompatible domain), iterates with Bi-CGSTAB as usual. ``converged`` has the meaning
+    singular), p ← p + φ, û ← û − Δt β_f δφ/δx|_f, all in :func:`~mics_core.kernels.pressure_kernels.direct_projection`;
+    then the same criterion max|div û| < D₀ is checked and, should it not be met (round-off of a badly conditioned
+    operator, an incompatible domain), C-HSMAC continues from there with Bi-CGSTAB as in :func:`project`, without
+    re-discretising. ``converged`` has the meaning
     of :func:`project`'s: max|div û| < D₀ after the last update.
 
     Parameters
