@@ -20,25 +20,23 @@ def settling(request):
 
 def test_symmetric_release_falls_straight_without_spin(settling):
     """A start on the symmetry line must fall straight: lateral drift < 0.01 d, |ω| d/|v| < 1e-3. Measured at 8
-    cells per d: paper's order drift 1e-5 d, spin 2e-5; constrained drift 7e-5 d, but the spin grows from
-    round-off (doubling every ~60 steps) to 1.4e-3 — driven by the wall shear of the partially covered cells
-    (without it: 8e-6; treating it implicitly in the body velocity makes it 1.8e-3)."""
+    cells per d: paper's order drift 1e-5 d, spin 2e-5. The constrained coupling's spin grew from round-off to
+    1.4e-3 until the swept-cell exchange made the moving body pay for the fluid momentum its geometry update
+    creates (docs/method.md §8b step 5); now measured 1.5e-6, drift 4e-7 d."""
     scheme, r = settling
     assert r.lateral_drift < 0.01
-    if scheme is CouplingScheme.CONSTRAINED and r.maximum_spin >= 1e-3:
-        pytest.xfail(f"measured: |ω| d/|v| reaches {r.maximum_spin:.2g} (limit 1e-3), an antisymmetric mode excited by "
-                     "the wall shear")
-    assert r.maximum_spin < 1e-3
     assert r.maximum_spin < 1e-3
     assert 0.3 < r.time_of_maximum < 0.7
 
 
 def test_maximum_reynolds_number_against_the_benchmark(settling):
-    """Measured at 8 cells per d, ν Δt/Δx² = 1/12: constrained 14.99, paper 17.16, published ≈ 17.3. Both
-    couplings fall under refinement (constrained 14.99 / 14.62 / 14.41 at 8 / 12 / 16; the paper's order
-    converges to ≈ 15.6), so the 8-cell agreement of the paper's order is not a validation (docs/validation.md §7)."""
+    """Measured at 8 cells per d, ν Δt/Δx² = 1/12: constrained 14.36, paper 17.16, published ≈ 17.3. Both
+    couplings fall under refinement (constrained 14.36 / 14.21 / 14.13 at 8 / 12 / 16; the paper's order
+    converges to ≈ 15.6), so the 8-cell agreement of the paper's order is not a validation. The constrained
+    values equal the terminal Reynolds number of the disc held in its own frame to 0.03 % at 12–16 cells per d,
+    and 17.3 would need a drag coefficient below the unconfined cylinder's (docs/validation.md §7.4)."""
     scheme, r = settling
     if scheme is CouplingScheme.CONSTRAINED and abs(r.maximum_reynolds / PUBLISHED_MAXIMUM_REYNOLDS - 1) > 0.02:
-        pytest.xfail(f"measured: Re_max {r.maximum_reynolds:.2f} at 8 cells per d against the published 17.3, and "
-                     "falling with refinement")
+        pytest.xfail(f"measured: Re_max {r.maximum_reynolds:.2f} at 8 cells per d against the published 17.3; the "
+                     "disc's own held frame gives the same (docs/validation.md §7.4)")
     assert r.maximum_reynolds == pytest.approx(PUBLISHED_MAXIMUM_REYNOLDS, rel=0.02)
