@@ -3,7 +3,7 @@
 # released at rest at (1 cm, 4 cm); published maximum particle Reynolds number Re_max ≈ 17.3.
 #   mics-study run studies/settling.yaml && mics-study report runs/settling
 # Two resolutions, about a minute on 2 cores (8 cells per d: 64 × 192 cells, ≈ 860 steps; 12: 96 × 288, ≈ 1940 steps).
-# Measured values against the published one: docs/validation.md §7.5.
+# Measured values against the published one: docs/validation.md §7.4 and §8.
 name: settling
 description: Free settling of a disc in a closed box against the published Re_max ≈ 17.3.
 case_type: settling_disc
