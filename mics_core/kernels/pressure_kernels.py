@@ -21,7 +21,6 @@ side.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .linear_kernels import bicgstab, remove_mean, triangular_solve, update_coefficients
@@ -279,31 +278,17 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
     max_divergence : float — max|div û| after the last update [1/s]
     """
     n = nx * ny
-    volume = spacing[0] * spacing[1]
     if refresh:
         update_coefficients(beta, nx, ny, spacing, slot_kind, kind, singular, level_offset, neighbour, parent,
                             factor, boundary_factor, weight, boundary_weight, diagonal, inverse)
-    phi2 = phi.reshape((nx, ny))
     outer = 0
     inner = 0
     tolerance = solver_tolerance
     max_div = 0.0
     while True:
-        divergence(face_velocity, nx, ny, spacing, div)
-        max_div = max_abs(div)
+        max_div = projection_rhs(face_velocity, nx, ny, spacing, time_step, singular, div, rhs)
         if max_div < divergence_tolerance or outer >= max_outer:
             break
-        scale = -volume / time_step
-        mean = 0.0
-        for i in range(nx):
-            for j in range(ny):
-                v = scale * div[i, j]
-                rhs[i * ny + j] = v
-                mean += v
-        if singular:
-            mean /= n
-            for c in range(n):
-                rhs[c] -= mean
         for c in range(n):
             phi[c] = 0.0
         # zero start; only the iteration count is used, so the final true residual is skipped
@@ -311,10 +296,7 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
                                  neighbour, weight, diagonal, parent, inverse, x_all, rhs_all, sweeps, work, False)
         if singular:
             remove_mean(phi, n)
-        for i in range(nx):
-            for j in range(ny):
-                pressure[g + i, g + j] += phi2[i, j]
-        add_face_gradient(face_velocity, phi2, 0, beta, nx, ny, spacing, codes, -time_step)
+        apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, codes, time_step)
         outer += 1
         inner += iterations
         tolerance *= tightening
