@@ -540,6 +540,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     fws = fluid_workspace
     fws.update(boundaries)
     if ws.hold_cache and particles.count and particles.fixed.all():
+        if ws.swept_active:  # nothing moves while every particle is fixed: no exchange is pending at release
+            ws.forget_swept_exchange()
         return _held_step(state, particles, contact_state, grid, boundaries, fluid, settings, contact_parameters, fws,
                           coverage, ws, coupling, timer)
     dt = settings.time_step

@@ -52,3 +52,19 @@ def test_free_disc_settles_at_the_relative_speed_of_its_held_frame(free, held):
     spin = np.abs(free.angular_velocity[settling]) * free.case.diameter / np.abs(free.relative_velocity[settling, 1])
     assert spin.max() < 1e-3
     assert np.abs(free.velocity[:, 0]).max() < 1e-3 * w_free
+
+
+def test_no_swept_exchange_is_pending_after_a_hold():
+    """A disc that moved, was then held (the fast path of fixed particles) and released starts with no exchange left
+    over from its last free step: the exchange belongs to the step whose geometry update made it."""
+    from mics_core.coupled_simulation import CoupledSimulation
+    from mics_core.cases.settling_frames import periodic_settling_scene
+
+    simulation = CoupledSimulation(periodic_settling_scene(PeriodicSettlingCase(cells_per_diameter=8)))
+    for _ in range(20):
+        simulation.advance()
+    constraint = simulation.workspace.constraint
+    assert constraint.swept_active and np.abs(constraint.swept_force).max() > 0.0
+    simulation.hold([0])
+    simulation.advance()
+    assert not constraint.swept_active and not np.any(constraint.swept_force) and not np.any(constraint.swept_torque)
