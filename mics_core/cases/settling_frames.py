@@ -23,7 +23,7 @@ the closed box should reach on its plateau before it nears the floor.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -204,7 +204,7 @@ def terminal_reynolds(case: ChannelFrameCase, first: float = 13.0, second: float
     runs: list[tuple[float, float]] = []
 
     def mismatch(reynolds: float) -> float:
-        trial = ChannelFrameCase(**{**case.__dict__, "reynolds": reynolds})
+        trial = replace(case, reynolds=reynolds)
         drag, _ = frame_drag_coefficient(trial)
         runs.append((reynolds, drag))
         return math.log(drag) - math.log(required_drag_coefficient(trial))
