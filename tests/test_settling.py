@@ -40,3 +40,20 @@ def test_maximum_reynolds_number_against_the_benchmark(settling):
         pytest.xfail(f"measured: Re_max {r.maximum_reynolds:.2f} at 8 cells per d against the published 17.3; the "
                      "disc's own held frame gives the same (docs/validation.md §7.4)")
     assert r.maximum_reynolds == pytest.approx(PUBLISHED_MAXIMUM_REYNOLDS, rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def held_frame():
+    from mics_core.cases.settling_frames import ChannelFrameCase, terminal_reynolds
+
+    return terminal_reynolds(ChannelFrameCase(cells_per_diameter=8))
+
+
+def test_free_disc_reaches_the_terminal_reynolds_number_of_its_held_frame(held_frame):
+    """The disc held in the frame of steady settling along the 8 d channel (walls and inflow at U) carries its weight
+    at Re_t; the free disc in the closed box (constrained coupling, the default) must reach it on its plateau.
+    Measured at 8 cells per d: Re_t 14.391, box 14.361 (−0.21 %; −0.02 / −0.03 % at 12 / 16 cells per d). Before
+    the swept-cell exchange the box gave 15.02 (+4.4 %)."""
+    reynolds, _ = held_frame
+    r = run(SettlingDiscCase(cells_per_diameter=8))
+    assert r.maximum_reynolds == pytest.approx(reynolds, rel=0.01)
