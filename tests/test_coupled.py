@@ -152,18 +152,19 @@ def cylinder_density_runs():
 @pytest.mark.slow
 def test_fixed_cylinder_momentum_exchange_drag_does_not_depend_on_a_grain_like_density(cylinder_density_runs):
     """Over the range of natural grains and beyond (σ/ρ_f = 2.5 to 10) the validated drag of a held body, the
-    momentum exchange, does not depend on the density assigned to it: measured 1.702 and 1.702."""
+    momentum exchange, does not depend on the density assigned to it: measured 1.6872 and 1.6872 with the default
+    constrained coupling (1.702 and 1.702 with the paper's order)."""
     mx = [cylinder_density_runs[s].drag_coefficient_momentum_exchange[-1] for s in (2.5, 10.0)]
     assert max(mx) / min(mx) - 1 < 0.01
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured (Re = 40, 20 cells/d, t = 10 d/U): eq. (15) C_d = 1.517 / 1.603 / 1.987 "
-                   "and momentum exchange 1.702 / 1.702 / 2.001 for σ/ρ_f = 2.5 / 10 / 1000; causes in docs/validation.md §4")
 def test_fixed_cylinder_drag_does_not_depend_on_its_density(cylinder_density_runs):
-    """The issue's goal: neither estimator may depend on the density (within 1 %), up to σ/ρ_f = 1000. Eq. (15)
-    does (it omits the fluid part of the partially covered cells, a share that falls as σ grows), and at
-    σ/ρ_f = 1000 the flow itself changes (the momentum exchange too): see the xfail reason."""
+    """The issue's goal: neither estimator may depend on the density (within 1 %), up to σ/ρ_f = 1000. Measured with
+    the default constrained coupling (Re = 40, 20 cells/d, t = 10 d/U): C_d 1.6872 for σ/ρ_f = 2.5, 10 and 1000, equal
+    to 1e-15 — its force is the fluid's surface force on the body share of the cells, in which σ does not enter
+    (docs/method.md §8b). With the paper's order eq. (15) did depend on it (1.517 / 1.603 / 1.987) and at
+    σ/ρ_f = 1000 the flow itself changed (momentum exchange 1.702 / 1.702 / 2.001; docs/validation.md §4)."""
     for series in ("drag_coefficient", "drag_coefficient_momentum_exchange"):
         drags = [getattr(r, series)[-1] for r in cylinder_density_runs.values()]
         assert max(drags) / min(drags) - 1 < 0.01, series
