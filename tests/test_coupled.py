@@ -8,7 +8,6 @@ Measured numbers behind the tolerances are in docs/validation.md §4 (regenerate
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
