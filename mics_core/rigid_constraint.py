@@ -109,6 +109,28 @@ class HeldPressureSolve(Enum):
     ITERATIVE = "iterative"
 
 
+class WallShearModel(Enum):
+    """How the no-slip wall shear on the fluid next to a body is modelled in the constrained coupling
+    (docs/method.md §8b, step 1); both are added on top of the viscous stencil of the mixture velocity and moved
+    to the body's force, and both act only where a single body is near (:func:`_single_body_cells`).
+
+    CELL (default): the per-cell model — the fluid part of a partially covered cell (0 < α_c < 1, ℓ_c > 0)
+        relaxes towards the body velocity at k_c = c ν ℓ_c²/((1 − α_c) ΔV)² (:func:`_wall_friction_increment`).
+        It is discontinuous where the surface crosses a cell face: with the wall on the face the open cell gets no
+        wall shear and the stencil only half of it; with the wall a sliver inside, the full wall shear is added
+        to the stencil's. Measured: the held frame's C_d changes by +4.8 % for a half-cell shift of the disc
+        across the flow at 8 cells per d.
+    CONTINUOUS: rates built so that stencil + wall shear keep a linear shear profile next to a grid-aligned
+        wall steady whatever the wall's position in the cell (:func:`~mics_core.kernels.constraint_kernels.
+        wall_shear_geometry`): the own-wall rate is reduced by (1 − α_c)(½ + α_c − α_c²) and also acts at
+        α_c = 0 when the boundary lies in the cell, and an open (or partly covered) cell next to a partly covered
+        one gets the share the stencil misses. The force and torque go to the body with the cell-centre arm.
+    """
+
+    CELL = "cell"
+    CONTINUOUS = "continuous"
+
+
 @dataclass(frozen=True)
 class CouplingSettings:
     """Settings of the constrained coupling's body-velocity iteration.
@@ -123,6 +145,7 @@ class CouplingSettings:
     coefficient_floor : β̃ floor inside bodies, relative to 1/ρ_f [1].
     wall_friction : coefficient of the wall shear on the fluid part of partially covered cells
         (:func:`_wall_friction_increment`; 2 = linear profile, 0 = none) [1].
+    wall_shear : the wall-shear model (:class:`WallShearModel`, default CELL).
     added_mass_coefficient : C_a of the relaxation weight w = m/(m + C_a ρ_f V) [1].
     held_pressure_solve : the pressure solve of the held-particle fast path (:class:`HeldPressureSolve`, default
         DIRECT); the general step always iterates.
@@ -136,6 +159,7 @@ class CouplingSettings:
     coefficient_floor: float = 1.0e-6
     added_mass_coefficient: float = 1.0
     held_pressure_solve: HeldPressureSolve = HeldPressureSolve.DIRECT
+    wall_shear: WallShearModel = WallShearModel.CELL
 
 
 @dataclass(frozen=True)
@@ -275,6 +299,46 @@ def _wall_friction_factor(fraction, wall_length, viscosity, cell_volume, time_st
     return -(1.0 - np.exp(-rate * time_step)), inside, safe
 
 
+class ContinuousWallShear:
+    """Geometry of ``WallShearModel.CONTINUOUS`` at the step-n positions: per cell the body index (−1: no wall
+    shear), the arm x_c − X_k [m] and the step factor F_c [1]
+    (:func:`~mics_core.kernels.constraint_kernels.wall_shear_geometry`), plus the output buffers of
+    :func:`~mics_core.kernels.constraint_kernels.wall_shear_increment`."""
+
+    def __init__(self, coverage: _particles.Coverage, particles: ParticleSet, fraction: np.ndarray,
+                 boundaries: BoundaryConditions, viscosity: float, time_step: float, coefficient: float) -> None:
+        grid = coverage.grid
+        nx, ny = grid.shape
+        self.body = np.full((nx, ny), -1, dtype=np.int64)
+        self.arm = np.zeros((2, nx, ny))
+        self.factor = np.zeros((nx, ny))
+        self.increment = np.zeros((2, nx, ny))
+        self.force = np.zeros((particles.count, 2))
+        self.torque = np.zeros(particles.count)
+        if coefficient <= 0.0 or particles.count == 0:
+            return
+        wall_length = np.zeros((nx, ny))
+        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
+                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, wall_length)
+        facing = np.zeros((4, nx, ny))
+        _pkernels.boundary_length_facing(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
+                                         grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, facing)
+        mask = _single_body_cells(coverage, boundaries)
+        _ckernels.wall_shear_geometry(coverage.offsets, coverage.cell_index, coverage.offset,
+                                      np.ascontiguousarray(fraction), wall_length, facing, mask, nx, ny,
+                                      coverage.periodic[0], coverage.periodic[1], grid.dx, grid.dy, viscosity,
+                                      coefficient, time_step, self.body, self.arm, self.factor)
+
+    def apply(self, velocity: np.ndarray, particles: ParticleSet, fluid_density: float, cell_volume: float,
+              time_step: float) -> np.ndarray:
+        """Δu of the wall shear from the padded ``velocity`` and the bodies' velocities [m/s]; fills ``force``,
+        ``torque`` (the bodies' share)."""
+        _ckernels.wall_shear_increment(velocity, GHOST, self.factor, self.body, self.arm, particles.velocity,
+                                       particles.angular_velocity, fluid_density, cell_volume, time_step,
+                                       self.increment, self.force, self.torque)
+        return self.increment
+
+
 def _centre_pressure_acceleration(face_acceleration: np.ndarray, face_fluid: np.ndarray, fraction: np.ndarray,
                                   out: np.ndarray) -> np.ndarray:
     """Centre value of the fluid-part pressure acceleration [m/s²]: for each axis the mean over the cell's two
@@ -363,7 +427,13 @@ class HoldCache:
         _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
                                   grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, wall_length)
         wall_length *= _single_body_cells(coverage, boundaries)
-        if coupling.wall_friction > 0.0:
+        self.continuous = None
+        if coupling.wall_shear is WallShearModel.CONTINUOUS:
+            self.continuous = ContinuousWallShear(coverage, particles, self.fraction, boundaries,
+                                                  fluid.kinematic_viscosity, dt, coupling.wall_friction)
+            self.friction_factor = np.zeros((nx, ny))
+            self.inside = np.zeros((nx, ny))
+        elif coupling.wall_friction > 0.0:
             factor, inside, _ = _wall_friction_factor(self.fraction, wall_length, fluid.kinematic_viscosity,
                                                       grid.cell_volume, dt, coupling.wall_friction)
             self.friction_factor = np.ascontiguousarray(factor)
@@ -444,9 +514,15 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
 
     rates(state, grid, settings, fws, timer)  # A, V of the mixture velocity
     predicted = fws.predicted
-    _ckernels.held_predictor(state.velocity, fws.advection, fws.viscous, state.density, cache.fraction,
-                             cache.friction_factor, cache.inside, cache.rigid, rho_f, dt, g, nx, ny, predicted,
-                             cache.viscous_force, cache.friction_density)
+    if cache.continuous is not None:
+        increment = cache.continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
+        _ckernels.held_predictor_increment(state.velocity, fws.advection, fws.viscous, state.density, cache.fraction,
+                                           increment, cache.rigid, rho_f, dt, g, nx, ny, predicted,
+                                           cache.viscous_force)
+    else:
+        _ckernels.held_predictor(state.velocity, fws.advection, fws.viscous, state.density, cache.fraction,
+                                 cache.friction_factor, cache.inside, cache.rigid, rho_f, dt, g, nx, ny, predicted,
+                                 cache.viscous_force, cache.friction_density)
     fws.ghosts.velocity.fill(predicted)
     _prkernels.interpolate_to_faces(predicted, g, nx, ny, cache.codes, cache.inlet_speed, cache.inlet_parabolic,
                                     cache.cubic, ws.face_work)
@@ -474,6 +550,9 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     _ckernels.held_force_density(fws.advection, cache.viscous_force, ws.centre_work, cache.friction_density, rho_f,
                                  ws.force_density)
     fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
+    if cache.continuous is not None:
+        fluid_force += cache.continuous.force
+        fluid_torque += cache.continuous.torque
     if timer is not None:
         timer.lap("force")
     body_force = cache.body_force.copy()
@@ -562,15 +641,23 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     viscous_force = fws.viscous * mixture_density  # ∇·τ [N/m³]
     fluid_increment = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
     # wall shear on the fluid part of partially covered cells (module docstring, step 1)
-    _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx, grid.dy,
-                              nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, ws.wall_length)
-    ws.wall_length *= _single_body_cells(coverage, boundaries)
-    friction_increment = _wall_friction_increment(u_n, ws.rigid[interior], fraction, ws.wall_length,
-                                                  fluid.kinematic_viscosity, grid.cell_volume, dt, coupling.wall_friction)
-    fluid_increment += friction_increment
-    with np.errstate(divide="ignore", invalid="ignore"):
-        friction_density = np.where(fraction > 0.0, rho_f * friction_increment
-                                    / (dt * np.where(fraction > 0.0, fraction, 1.0)), 0.0)
+    continuous = None
+    if coupling.wall_shear is WallShearModel.CONTINUOUS:
+        continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
+                                         coupling.wall_friction)
+        fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
+        friction_density = np.zeros_like(fluid_increment)
+    else:
+        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
+                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, ws.wall_length)
+        ws.wall_length *= _single_body_cells(coverage, boundaries)
+        friction_increment = _wall_friction_increment(u_n, ws.rigid[interior], fraction, ws.wall_length,
+                                                      fluid.kinematic_viscosity, grid.cell_volume, dt,
+                                                      coupling.wall_friction)
+        fluid_increment += friction_increment
+        with np.errstate(divide="ignore", invalid="ignore"):
+            friction_density = np.where(fraction > 0.0, rho_f * friction_increment
+                                        / (dt * np.where(fraction > 0.0, fraction, 1.0)), 0.0)
 
     # face coefficients β̃ = (1 − α_f)/ρ_f, and the floored one for the solve
     ws.fluid_density_field.fill(rho_f)
@@ -633,6 +720,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         ws.force_density += ws.centre_work
         ws.force_density -= friction_density
         fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
+        if continuous is not None:  # the momentum the wall shear took from the fluid
+            fluid_force += continuous.force
+            fluid_torque += continuous.torque
         if ws.swept_active:  # the swept-cell exchange of the last geometry update (step 5)
             fluid_force += ws.swept_force
             fluid_torque += ws.swept_torque

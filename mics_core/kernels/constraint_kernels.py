@@ -12,6 +12,8 @@ Layouts: padded centre arrays with ``g`` ghost layers (interior (i, j) at ``[..,
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 
@@ -89,3 +91,154 @@ def sum_three(a, b, c, out):
         for i in range(n0):
             for j in range(n1):
                 out[k, i, j] = (a[k, i, j] + b[k, i, j]) + c[k, i, j]
+
+
+@njit(cache=True)
+def _wrap(index, n, periodic):
+    """``index`` wrapped into [0, n) on a periodic axis; −1 outside a non-periodic one."""
+    if periodic:
+        return index % n
+    return index if 0 <= index < n else -1
+
+
+@njit(cache=True)
+def wall_shear_geometry(offsets, cell_index, offset, fraction, wall_length, facing, mask, nx, ny, periodic_x,
+                        periodic_y, dx, dy, viscosity, coefficient, time_step, body, arm, factor):
+    """Geometry of the continuous wall shear (``WallShearModel.CONTINUOUS``, docs/method.md §8b): for every cell
+    the body whose wall it feels, the arm to that body's centre and the step factor F_c = −(1 − e^{−k_c Δt}).
+
+    The rate is the sum of two terms, both built so that, with the mixture stencil of the viscous term kept as it
+    is, a linear shear profile next to a grid-aligned wall is steady in the discrete equations whatever the wall's
+    position inside the cell (α the fraction of the cell the body covers, h the spacing, c = ``coefficient``,
+    2 for the linear profile):
+
+    * own wall (cells with ℓ_c > 0 and α_c < 1, α_c = 0 included):
+          k_c = c ν ℓ_c² (½ + α_c − α_c²)/((1 − α_c) ΔV²),
+      the per-cell rate c ν ℓ_c²/((1 − α_c) ΔV)² times (1 − α_c)(½ + α_c − α_c²): the stencil's share of the
+      no-slip shear is no longer counted twice; it tends to ν/h² as α_c → 0 and to 0 as α_c → 1;
+    * neighbour's wall (cell c with α_c < 1 next to a cell a, across the face normal to axis d, whose boundary
+      faces c): k_c += (c/2) ν ℓ_a,d α_a²/((3 − 2 α_a) h_d² h_⊥), ℓ_a,d the projected boundary length in a
+      facing c (``facing``, :func:`~mics_core.kernels.particle_kernels.boundary_length_facing`). It supplies the
+      half of the wall shear that the stencil misses when the wall is near the face (ν/h² at α_a = 1, matching the
+      own-wall term of c when the wall crosses into c), and vanishes as α_a → 0.
+
+    Parameters
+    ----------
+    offsets, cell_index, offset : the coverage CSR (entries of particle k at offsets[k]:offsets[k+1]; interior
+        cell (i, j); arm x_c − X_k [m]).
+    fraction : (nx, ny) α_c [1]. wall_length : (nx, ny) ℓ_c [m]. facing : (4, nx, ny) [m].
+    mask : (nx, ny) 1 where a single body is near, else 0.
+    dx, dy [m], viscosity ν [m²/s], coefficient [1], time_step [s].
+    body : (nx, ny) int64, out: the body index, −1 where no wall shear acts.
+    arm : (2, nx, ny), out: x_c − X_body [m]. factor : (nx, ny), out: F_c [1] (0 where no wall shear acts).
+    """
+    body[:, :] = -1
+    arm[:, :, :] = 0.0
+    factor[:, :] = 0.0
+    n = offsets.shape[0] - 1
+    for k in range(n):  # covered cells
+        for e in range(offsets[k], offsets[k + 1]):
+            i = cell_index[e, 0]
+            j = cell_index[e, 1]
+            body[i, j] = k
+            arm[0, i, j] = offset[e, 0]
+            arm[1, i, j] = offset[e, 1]
+    for k in range(n):  # their open neighbours across a face
+        for e in range(offsets[k], offsets[k + 1]):
+            for q in range(4):
+                di = 1 if q == 0 else (-1 if q == 1 else 0)
+                dj = 1 if q == 2 else (-1 if q == 3 else 0)
+                i = _wrap(cell_index[e, 0] + di, nx, periodic_x)
+                j = _wrap(cell_index[e, 1] + dj, ny, periodic_y)
+                if i < 0 or j < 0 or body[i, j] >= 0:
+                    continue
+                body[i, j] = k
+                arm[0, i, j] = offset[e, 0] + di * dx
+                arm[1, i, j] = offset[e, 1] + dj * dy
+    volume = dx * dy
+    for i in range(nx):
+        for j in range(ny):
+            al = fraction[i, j]
+            if mask[i, j] <= 0.0 or al >= 1.0 or body[i, j] < 0:
+                body[i, j] = -1
+                continue
+            rate = 0.0
+            ell = wall_length[i, j]
+            if ell > 0.0:
+                rate += coefficient * viscosity * ell * ell * (0.5 + al - al * al) / ((1.0 - al) * volume * volume)
+            for q in range(4):
+                # neighbour a on the low x side (its wall must face +x: facing index 0), high x (1), low y (2),
+                # high y (3)
+                di = -1 if q == 0 else (1 if q == 1 else 0)
+                dj = -1 if q == 2 else (1 if q == 3 else 0)
+                a_i = _wrap(i + di, nx, periodic_x)
+                a_j = _wrap(j + dj, ny, periodic_y)
+                if a_i < 0 or a_j < 0:
+                    continue
+                aa = fraction[a_i, a_j]
+                la = facing[q, a_i, a_j]
+                if aa > 0.0 and la > 0.0:
+                    normal = dx if q < 2 else dy
+                    along = dy if q < 2 else dx
+                    rate += 0.5 * coefficient * viscosity * la * aa * aa / ((3.0 - 2.0 * aa) * normal * normal * along)
+            if rate > 0.0:
+                factor[i, j] = -(1.0 - math.exp(-rate * time_step))
+            else:
+                body[i, j] = -1
+
+
+@njit(cache=True)
+def wall_shear_increment(velocity, g, factor, body, arm, particle_velocity, angular_velocity, fluid_density,
+                         cell_volume, time_step, increment, force, torque):
+    """Change of the cell velocity by the continuous wall shear (:func:`wall_shear_geometry`) and its reaction on
+    the bodies.
+
+    Per cell c with a wall (``body`` ≥ 0): Δu_c = F_c (u_c − R_c), R_c = v_k + ω_k ẑ × r_c the rigid velocity of
+    body k at the cell centre (r_c = ``arm``), u_c the padded cell velocity (``g`` ghost layers) [m/s]. The fluid
+    loses ρ_f ΔV Δu_c/Δt per step; ``force`` (n, 2) [N/m] and ``torque`` (n,) [N] are overwritten with what the
+    bodies gain, −Σ_c ρ_f ΔV Δu_c/Δt and its moment r_c × (·) about the body centre. ``increment`` (2, nx, ny)
+    [m/s] is overwritten (0 where no wall shear acts).
+    """
+    force[:, :] = 0.0
+    torque[:] = 0.0
+    nx, ny = factor.shape
+    scale = -fluid_density * cell_volume / time_step
+    for i in range(nx):
+        for j in range(ny):
+            k = body[i, j]
+            if k < 0:
+                increment[0, i, j] = 0.0
+                increment[1, i, j] = 0.0
+                continue
+            f = factor[i, j]
+            rx = arm[0, i, j]
+            ry = arm[1, i, j]
+            w = angular_velocity[k]
+            dux = f * (velocity[0, g + i, g + j] - (particle_velocity[k, 0] - w * ry))
+            duy = f * (velocity[1, g + i, g + j] - (particle_velocity[k, 1] + w * rx))
+            increment[0, i, j] = dux
+            increment[1, i, j] = duy
+            fx = scale * dux
+            fy = scale * duy
+            force[k, 0] += fx
+            force[k, 1] += fy
+            torque[k] += rx * fy - ry * fx
+
+
+@njit(cache=True)
+def held_predictor_increment(velocity, advection, viscous, density, fraction, friction_increment, rigid, rho_f, dt,
+                             g, nx, ny, predicted, viscous_force):
+    """:func:`held_predictor` with the wall shear given as a velocity increment (the continuous wall shear,
+    :func:`wall_shear_increment`): ∇·τ = V ρ_c, Δu = (1 − α_c) Δt (A + ∇·τ/ρ_f) + Δu_wall,
+    u*_c = ((u_c + Δu) + αR_c) − αR_c. Writes the interior of ``predicted`` and ``viscous_force`` [N/m³]."""
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                al = fraction[i, j]
+                u = velocity[a, g + i, g + j]
+                vf = viscous[a, i, j] * density[g + i, g + j]
+                viscous_force[a, i, j] = vf
+                increment = ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
+                increment = increment + friction_increment[a, i, j]
+                r = rigid[a, i, j]
+                predicted[a, g + i, g + j] = ((u + increment) + r) - r

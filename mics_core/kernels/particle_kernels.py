@@ -445,6 +445,46 @@ def boundary_length(position, radius, origin_x, origin_y, dx, dy, nx, ny, period
 
 
 @njit(cache=True)
+def boundary_length_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny, periodic_x, periodic_y,
+                           samples_per_cell, out):
+    """Projected length [m] of every disc's circumference inside each cell, split by the side its outward normal
+    faces: ``out`` (4, nx, ny), zeroed here, holds Σ arc · max(±n_x, 0) (indices 0: +x, 1: −x) and
+    Σ arc · max(±n_y, 0) (2: +y, 3: −y), n the outward unit normal at the arc's midpoint.
+
+    The same arcs and cell assignment as :func:`boundary_length`; a wall piece parallel to a cell's +x face
+    contributes its full length to index 0 (docs/method.md §8b, the continuous wall shear).
+    """
+    out[:, :, :] = 0.0
+    h = min(dx, dy)
+    for k in range(position.shape[0]):
+        r = radius[k]
+        n = 4 * int(math.ceil(samples_per_cell * 2.0 * math.pi * r / h / 4.0))
+        arc = 2.0 * math.pi * r / n
+        for s in range(n):
+            theta = 2.0 * math.pi * (s + 0.5) / n
+            c = math.cos(theta)
+            sn = math.sin(theta)
+            x = position[k, 0] + r * c - origin_x
+            y = position[k, 1] + r * sn - origin_y
+            i = int(math.floor(x / dx))
+            j = int(math.floor(y / dy))
+            if periodic_x:
+                i = i % nx
+            if periodic_y:
+                j = j % ny
+            if 0 <= i < nx and 0 <= j < ny:
+                if c > 0.0:
+                    out[0, i, j] += arc * c
+                else:
+                    out[1, i, j] -= arc * c
+                if sn > 0.0:
+                    out[2, i, j] += arc * sn
+                else:
+                    out[3, i, j] -= arc * sn
+    return out
+
+
+@njit(cache=True)
 def _neighbour_index(index, n, periodic):
     """``index`` wrapped into [0, n) on a periodic axis; −1 when it lies outside a non-periodic one."""
     if periodic:
