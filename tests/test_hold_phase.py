@@ -19,7 +19,7 @@ from mics_core import contacts
 from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene
 from mics_core.coupled_simulation import CoupledSimulation
 from mics_core.forcing import Forcing
-from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve
+from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve, WallShearModel
 from mics_core.scene import Motion
 
 CASE = IncipientMotionCase(cells_per_diameter=8)
@@ -27,9 +27,10 @@ SETUP = build(CASE)
 
 
 def _held_run(fast: bool, solve: HeldPressureSolve = HeldPressureSolve.ITERATIVE,
-              divergence_tolerance: float | None = None) -> CoupledSimulation:
+              divergence_tolerance: float | None = None,
+              wall_shear: WallShearModel = WallShearModel.CELL) -> CoupledSimulation:
     """The paper's case with every disc fixed, forced by its ΔP from rest; the fast path on or off, its pressure solve,
-    and optionally another C-HSMAC divergence tolerance D₀ [1/s]."""
+    optionally another C-HSMAC divergence tolerance D₀ [1/s], and the wall-shear model."""
     held = scene(CASE, SETUP)
     settings = held.settings
     if divergence_tolerance is not None:
@@ -37,7 +38,7 @@ def _held_run(fast: bool, solve: HeldPressureSolve = HeldPressureSolve.ITERATIVE
             settings.pressure, divergence_tolerance=divergence_tolerance))
     held = held.with_changes(particles=tuple(dataclasses.replace(d, motion=Motion.FIXED) for d in held.particles),
                              forcing=Forcing.constant_pressure_drop(SETUP.pressure_drop), settings=settings,
-                             coupling=CouplingSettings(held_pressure_solve=solve))
+                             coupling=CouplingSettings(held_pressure_solve=solve, wall_shear=wall_shear))
     simulation = CoupledSimulation(held)
     simulation.workspace.constraint.hold_cache = fast
     return simulation
@@ -62,10 +63,12 @@ def _assert_same(a, b, ra, rb):
     assert ra.contacts.substeps == rb.contacts.substeps and ra.contacts.active_contacts == rb.contacts.active_contacts
 
 
-@pytest.fixture(scope="module")
-def held_pair():
-    """50 forcing steps of the paper's case with every disc held, fast path on and off, compared every step."""
-    fast, general = _held_run(True), _held_run(False)
+@pytest.fixture(scope="module", params=list(WallShearModel), ids=lambda m: m.value)
+def held_pair(request):
+    """50 forcing steps of the paper's case with every disc held, fast path on and off, compared every step, for
+    each wall-shear model."""
+    fast = _held_run(True, wall_shear=request.param)
+    general = _held_run(False, wall_shear=request.param)
     for _ in range(50):
         ra, rb = _step(fast), _step(general)
         _assert_same(fast, general, ra, rb)
