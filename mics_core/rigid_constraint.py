@@ -19,6 +19,8 @@ rigid velocity U_k(x_c) = v_k + ω_k ẑ × (x_c − X_k) of the disc(s) coverin
    fluid's acceleration (density ρ_f, not the mixture's), plus the wall shear of the no-slip surface inside
    the cell: the fluid part relaxes towards Rⁿ_c at k_c = 2 ν ℓ_c²/((1 − α_c) ΔV)² (ℓ_c the disc boundary in
    the cell, :func:`_wall_friction_increment`), only where a single body is near (:func:`_single_body_cells`).
+   ``CouplingSettings.wall_shear = WallShearModel.CONTINUOUS`` replaces these rates by ones that stay continuous
+   as the surface crosses a cell face (:class:`WallShearModel`, :class:`ContinuousWallShear`, docs/method.md §8b).
 2. **Projection on the fluid part only.** û⁰ = interp(u*) + Δt β̃_f (−δp/δx + G) and C-HSMAC with the
    fluid-fraction face coefficient β̃_f = (1 − α_f)/ρ_f, α_f = ½(α_L + α_R) (the face fraction of the
    rigid-motion step). The pressure correction therefore moves only fluid: the body part of every face keeps
