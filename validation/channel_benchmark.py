@@ -21,7 +21,7 @@ from pathlib import Path
 from mics_core.cases.fixed_cylinder import ChannelWalls, FixedCylinderCase, run
 from mics_core.coupling import CouplingScheme
 from mics_core.parameters import FluidProperties
-from mics_core.rigid_constraint import CouplingSettings, WallShearModel
+from mics_core.rigid_constraint import WallShearModel
 
 REFERENCE = {"drag": 5.5795, "lift": 0.010619, "pressure_difference": 0.11752}
 RESULTS = Path(__file__).parent / "results_coupling"
@@ -34,7 +34,7 @@ def case(cells: int, scheme: CouplingScheme, duration: float,
                              walls=ChannelWalls.NO_SLIP, centre_offset=(0.0, -0.05 * cells), diameter=0.1,
                              fluid=FluidProperties(1.0, 1.0e-3, (0.0, 0.0)), viscous_number=1.0 / 12.0,
                              courant_number=0.3, duration=duration, averaging_window=5.0, coupling_scheme=scheme,
-                             coupling=CouplingSettings(wall_shear=wall_shear))
+                             wall_shear=wall_shear)
 
 
 def measure(cells: int, scheme: CouplingScheme, duration: float,

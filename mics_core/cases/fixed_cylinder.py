@@ -75,7 +75,7 @@ from ..coupled_simulation import CoupledSimulation, Recorder
 from ..coupling import advection_splitting_for, CouplingScheme
 from ..grid import GHOST, Grid
 from ..parameters import FluidProperties, PressureSettings, SolverSettings
-from ..rigid_constraint import CouplingSettings
+from ..rigid_constraint import CouplingSettings, WallShearModel
 from ..scene import GivenFlow, Scene, discs_from
 from ..state import FlowState, ParticleSet
 
@@ -151,8 +151,8 @@ class FixedCylinderCase:
         C-HSMAC tolerance D₀ in units of U/Δx (default 1e-6), used when ``pressure`` is None.
     pressure : PressureSettings or None
         Full C-HSMAC settings (overrides ``divergence_tolerance``); None = defaults with D₀ as above.
-    coupling : CouplingSettings or None
-        Settings of the constrained coupling (for example its wall-shear model); None = defaults.
+    wall_shear : WallShearModel
+        Wall-shear model of the constrained coupling (default ``cell``, docs/method.md §8b).
     """
 
     reynolds: float = 20.0
@@ -174,7 +174,7 @@ class FixedCylinderCase:
     walls: ChannelWalls = ChannelWalls.FREE_SLIP
     divergence_tolerance: float = 1.0e-6
     pressure: PressureSettings | None = None
-    coupling: CouplingSettings | None = None
+    wall_shear: WallShearModel = WallShearModel.CELL
 
     def __post_init__(self) -> None:
         if not self.reynolds > 0:
@@ -328,7 +328,7 @@ class FixedCylinderSetup:
         """The :class:`~mics_core.scene.Scene` of this set-up (the prepared inflow as its initial flow)."""
         return Scene(self.grid, self.boundaries, self.fluid, self.settings, discs_from(self.particles),
                      initial_flow=GivenFlow(self.state), coupling_scheme=self.case.coupling_scheme,
-                     coupling=self.case.coupling, name=f"fixed cylinder Re = {self.case.reynolds:g}")
+                     coupling=CouplingSettings(wall_shear=self.case.wall_shear), name=f"fixed cylinder Re = {self.case.reynolds:g}")
 
 
 def build(case: FixedCylinderCase) -> FixedCylinderSetup:

@@ -49,6 +49,7 @@ from mics_core import formulas
 from mics_core.cases import fixed_cylinder as cylinder
 from mics_core.cases.fixed_cylinder import ChannelWalls, FixedCylinderCase
 from mics_core.coupling import CouplingScheme
+from mics_core.rigid_constraint import WallShearModel
 
 from .. import extract
 from ..columns import IDENTITY_COLUMNS, STRING, apply_dtypes, flatten, identity_row, json_pairs, long_frame, parameter_columns
@@ -95,6 +96,7 @@ class FixedCylinderCaseSpec(BaseModel):
     walls: ChannelWalls = Field(_CORE_CYLINDER.walls, description="Side walls: 'free_slip' with a uniform inlet (default, the paper's Fig. 1) or 'no_slip' with a parabolic inlet of mean speed U (the Schäfer & Turek walled channel) [choice].")
     divergence_tolerance: Number = Field(_CORE_CYLINDER.divergence_tolerance, gt=0, description="C-HSMAC divergence tolerance D₀ [in U/Δx] (D₀ = this × U/Δx 1/s); used only when pressure is null.")
     pressure: PressureSpec | None = Field(_CORE_CYLINDER.pressure, description="Pressure solver settings (docs/method.md §4.3); null = the defaults with D₀ = divergence_tolerance × U/Δx. A section given here replaces them whole (its divergence_tolerance is then absolute, in 1/s).")
+    wall_shear: WallShearModel = Field(_CORE_CYLINDER.wall_shear, description="Wall-shear model of the constrained coupling: 'cell' (default) or 'continuous' (continuous as the surface crosses a cell face, docs/method.md §8b) [choice].")
 
     def to_core(self) -> FixedCylinderCase:
         """The core's frozen dataclass with the same values."""
