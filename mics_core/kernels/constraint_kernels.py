@@ -16,6 +16,8 @@ import math
 
 from numba import njit
 
+from .particle_kernels import neighbour_index
+
 
 @njit(cache=True)
 def held_predictor(velocity, advection, viscous, density, fraction, friction_factor, inside, rigid, rho_f, dt,
@@ -94,14 +96,6 @@ def sum_three(a, b, c, out):
 
 
 @njit(cache=True)
-def _wrap(index, n, periodic):
-    """``index`` wrapped into [0, n) on a periodic axis; −1 outside a non-periodic one."""
-    if periodic:
-        return index % n
-    return index if 0 <= index < n else -1
-
-
-@njit(cache=True)
 def wall_shear_geometry(offsets, cell_index, offset, fraction, wall_length, facing, mask, nx, ny, periodic_x,
                         periodic_y, dx, dy, viscosity, coefficient, time_step, body, arm, factor):
     """Geometry of the continuous wall shear (``WallShearModel.CONTINUOUS``, docs/method.md §8b): for every cell
@@ -148,8 +142,8 @@ def wall_shear_geometry(offsets, cell_index, offset, fraction, wall_length, faci
             for q in range(4):
                 di = 1 if q == 0 else (-1 if q == 1 else 0)
                 dj = 1 if q == 2 else (-1 if q == 3 else 0)
-                i = _wrap(cell_index[e, 0] + di, nx, periodic_x)
-                j = _wrap(cell_index[e, 1] + dj, ny, periodic_y)
+                i = neighbour_index(cell_index[e, 0] + di, nx, periodic_x)
+                j = neighbour_index(cell_index[e, 1] + dj, ny, periodic_y)
                 if i < 0 or j < 0 or body[i, j] >= 0:
                     continue
                 body[i, j] = k
@@ -171,8 +165,8 @@ def wall_shear_geometry(offsets, cell_index, offset, fraction, wall_length, faci
                 # high y (3)
                 di = -1 if q == 0 else (1 if q == 1 else 0)
                 dj = -1 if q == 2 else (1 if q == 3 else 0)
-                a_i = _wrap(i + di, nx, periodic_x)
-                a_j = _wrap(j + dj, ny, periodic_y)
+                a_i = neighbour_index(i + di, nx, periodic_x)
+                a_j = neighbour_index(j + dj, ny, periodic_y)
                 if a_i < 0 or a_j < 0:
                     continue
                 aa = fraction[a_i, a_j]

@@ -430,18 +430,30 @@ def boundary_length(position, radius, origin_x, origin_y, dx, dy, nx, ny, period
         n = 4 * int(math.ceil(samples_per_cell * 2.0 * math.pi * r / h / 4.0))  # a multiple of 4: mirror-symmetric
         arc = 2.0 * math.pi * r / n
         for s in range(n):
-            theta = 2.0 * math.pi * (s + 0.5) / n
-            x = position[k, 0] + r * math.cos(theta) - origin_x
-            y = position[k, 1] + r * math.sin(theta) - origin_y
-            i = int(math.floor(x / dx))
-            j = int(math.floor(y / dy))
-            if periodic_x:
-                i = i % nx
-            if periodic_y:
-                j = j % ny
+            i, j, c, sn = boundary_sample(position[k, 0], position[k, 1], r, s, n, origin_x, origin_y, dx, dy, nx, ny,
+                                          periodic_x, periodic_y)
             if 0 <= i < nx and 0 <= j < ny:
                 out[i, j] += arc
     return out
+
+
+@njit(cache=True)
+def boundary_sample(centre_x, centre_y, r, s, n, origin_x, origin_y, dx, dy, nx, ny, periodic_x, periodic_y):
+    """Sample s of n on the circle of radius r [m] about (centre_x, centre_y): the midpoint of arc s at angle
+    θ = 2π (s + ½)/n. Returns (i, j, cos θ, sin θ), (i, j) the cell holding the midpoint (wrapped on periodic axes;
+    may lie outside [0, nx) × [0, ny) on a non-periodic one)."""
+    theta = 2.0 * math.pi * (s + 0.5) / n
+    c = math.cos(theta)
+    sn = math.sin(theta)
+    x = centre_x + r * c - origin_x
+    y = centre_y + r * sn - origin_y
+    i = int(math.floor(x / dx))
+    j = int(math.floor(y / dy))
+    if periodic_x:
+        i = i % nx
+    if periodic_y:
+        j = j % ny
+    return i, j, c, sn
 
 
 @njit(cache=True)
@@ -461,17 +473,8 @@ def boundary_length_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny,
         n = 4 * int(math.ceil(samples_per_cell * 2.0 * math.pi * r / h / 4.0))
         arc = 2.0 * math.pi * r / n
         for s in range(n):
-            theta = 2.0 * math.pi * (s + 0.5) / n
-            c = math.cos(theta)
-            sn = math.sin(theta)
-            x = position[k, 0] + r * c - origin_x
-            y = position[k, 1] + r * sn - origin_y
-            i = int(math.floor(x / dx))
-            j = int(math.floor(y / dy))
-            if periodic_x:
-                i = i % nx
-            if periodic_y:
-                j = j % ny
+            i, j, c, sn = boundary_sample(position[k, 0], position[k, 1], r, s, n, origin_x, origin_y, dx, dy, nx, ny,
+                                          periodic_x, periodic_y)
             if 0 <= i < nx and 0 <= j < ny:
                 if c > 0.0:
                     out[0, i, j] += arc * c
@@ -485,7 +488,7 @@ def boundary_length_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny,
 
 
 @njit(cache=True)
-def _neighbour_index(index, n, periodic):
+def neighbour_index(index, n, periodic):
     """``index`` wrapped into [0, n) on a periodic axis; −1 when it lies outside a non-periodic one."""
     if periodic:
         return index % n
@@ -506,11 +509,11 @@ def single_body_mask(offsets, cell_index, nx, ny, periodic_x, periodic_y, walls_
             ci = cell_index[e, 0]
             cj = cell_index[e, 1]
             for di in range(-1, 2):
-                i = _neighbour_index(ci + di, nx, periodic_x)
+                i = neighbour_index(ci + di, nx, periodic_x)
                 if i < 0:
                     continue
                 for dj in range(-1, 2):
-                    j = _neighbour_index(cj + dj, ny, periodic_y)
+                    j = neighbour_index(cj + dj, ny, periodic_y)
                     if j < 0:
                         continue
                     if out[i, j] != -k - 1:
