@@ -153,3 +153,12 @@ class Grid:
         out = np.zeros(interior.shape[:-2] + self.padded_shape, dtype=np.float64)
         self.interior(out)[...] = interior
         return out
+
+
+def minimum_image(difference, period: float | None):
+    """The difference of two coordinates [m] reduced to the nearest periodic image, d − L round(d/L), on an axis of
+    period L [m]; unchanged when ``period`` is None (a non-periodic axis). Works on scalars and arrays."""
+    if period is None:
+        return difference
+    return difference - period * np.round(difference / period)
+

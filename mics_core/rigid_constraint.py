@@ -78,7 +78,7 @@ from . import particles as _particles
 from . import pressure as _pressure
 from .boundary import BoundaryConditions
 from .ghosts import GhostPlans
-from .grid import GHOST, Grid
+from .grid import GHOST, Grid, minimum_image
 from .kernels import constraint_kernels as _ckernels
 from .kernels import particle_kernels as _pkernels
 from .kernels import pressure_kernels as _prkernels
@@ -272,6 +272,17 @@ def _single_body_cells(coverage: _particles.Coverage, boundaries: BoundaryCondit
     return out
 
 
+def _single_body_wall_length(coverage: _particles.Coverage, particles: ParticleSet, boundaries: BoundaryConditions,
+                             out: np.ndarray) -> np.ndarray:
+    """ℓ_c [m], the disc boundary inside each cell (8 samples per cell side), zero where more than one body is near
+    (:func:`_single_body_cells`): the wall length of the cell wall-shear model. Written into ``out`` (nx, ny)."""
+    grid = coverage.grid
+    _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx, grid.dy,
+                              grid.nx, grid.ny, coverage.periodic[0], coverage.periodic[1], 8.0, out)
+    out *= _single_body_cells(coverage, boundaries)
+    return out
+
+
 def _wall_friction_increment(velocity: np.ndarray, body_part: np.ndarray, fraction: np.ndarray,
                              wall_length: np.ndarray, viscosity: float, cell_volume: float, time_step: float,
                              coefficient: float) -> np.ndarray:
@@ -425,10 +436,6 @@ class HoldCache:
         self.face_fluid = _face_fluid_fraction(self.fraction, coverage.periodic, grid.new_face())
         rigid = _rigid_field(coverage, particles, grid.new_vector())
         self.rigid = np.ascontiguousarray(rigid[:, GHOST:GHOST + nx, GHOST:GHOST + ny])
-        wall_length = np.zeros((nx, ny))
-        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
-                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, wall_length)
-        wall_length *= _single_body_cells(coverage, boundaries)
         self.continuous = None
         if coupling.wall_shear is WallShearModel.CONTINUOUS:
             self.continuous = ContinuousWallShear(coverage, particles, self.fraction, boundaries,
@@ -436,6 +443,7 @@ class HoldCache:
             self.friction_factor = np.zeros((nx, ny))
             self.inside = np.zeros((nx, ny))
         elif coupling.wall_friction > 0.0:
+            wall_length = _single_body_wall_length(coverage, particles, boundaries, np.zeros((nx, ny)))
             factor, inside, _ = _wall_friction_factor(self.fraction, wall_length, fluid.kinematic_viscosity,
                                                       grid.cell_volume, dt, coupling.wall_friction)
             self.friction_factor = np.ascontiguousarray(factor)
@@ -652,9 +660,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
         friction_density = np.zeros_like(fluid_increment)
     else:
-        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
-                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, ws.wall_length)
-        ws.wall_length *= _single_body_cells(coverage, boundaries)
+        _single_body_wall_length(coverage, particles, boundaries, ws.wall_length)
         friction_increment = _wall_friction_increment(u_n, ws.rigid[interior], fraction, ws.wall_length,
                                                       fluid.kinematic_viscosity, grid.cell_volume, dt,
                                                       coupling.wall_friction)
@@ -865,11 +871,9 @@ def _swept_cell_exchange(coverage: _particles.Coverage, ws: ConstraintWorkspace,
     """The bodies' reaction to the fluid momentum the geometry update created (module docstring, step 5), into
     ``ws.swept_force`` [N/m] and ``ws.swept_torque`` [N]; ``momentum_change`` (2, nx, ny) [N/m] per cell,
     ``displacement`` (n, 2) [m] the step's centre displacements (reduced to the nearest periodic image)."""
-    displacement = displacement.copy()
-    for axis in (0, 1):
-        if coverage.periodic[axis]:
-            length = grid.length(axis)
-            displacement[:, axis] -= length * np.round(displacement[:, axis] / length)
+    displacement = np.column_stack([minimum_image(displacement[:, axis],
+                                                  grid.length(axis) if coverage.periodic[axis] else None)
+                                    for axis in (0, 1)])
     _pkernels.swept_cell_exchange(ws.old_offsets, ws.old_cell_index, ws.old_fraction, ws.old_offset,
                                   coverage.offsets, coverage.cell_index, coverage.fraction, coverage.offset,
                                   displacement, np.ascontiguousarray(momentum_change), ws.change_sum, ws.body_change,

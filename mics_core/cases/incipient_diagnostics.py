@@ -65,7 +65,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..formulas import disc_area
-from ..grid import GHOST, Grid
+from ..grid import GHOST, Grid, minimum_image
 
 __all__ = [
     "submerged_weight",
@@ -197,13 +197,6 @@ def pivot_angle_closed_form(diameter, bed_diameter):
     return np.arcsin(k / (d + k))
 
 
-def _wrap(dx, period):
-    """Minimum-image difference on a periodic axis (``period`` None → no wrap)."""
-    if period is None:
-        return dx
-    return dx - period * np.round(dx / period)
-
-
 def pivot_angle(mobile_centre, pivot_point, period_x=None):
     """Angle from vertical [rad] of the line from the pivot to the mobile centre.
 
@@ -225,7 +218,7 @@ def pivot_angle(mobile_centre, pivot_point, period_x=None):
     """
     c = np.asarray(mobile_centre, dtype=float)
     p = np.asarray(pivot_point, dtype=float)
-    dx = _wrap(p[..., 0] - c[..., 0], period_x)
+    dx = minimum_image(p[..., 0] - c[..., 0], period_x)
     return np.arctan2(dx, c[..., 1] - p[..., 1])
 
 
@@ -252,7 +245,7 @@ def pivot_angle_from_geometry(mobile_centre, mobile_diameter, bed_centres, bed_d
     c = np.asarray(mobile_centre, dtype=float)
     b = np.asarray(bed_centres, dtype=float).reshape(-1, 2)
     k = np.broadcast_to(np.asarray(bed_diameters, dtype=float), (b.shape[0],))
-    dx = _wrap(b[:, 0] - c[0], period_x)
+    dx = minimum_image(b[:, 0] - c[0], period_x)
     dy = b[:, 1] - c[1]
     gap = np.hypot(dx, dy) - 0.5 * (mobile_diameter + k)
     downstream = dx > 0
