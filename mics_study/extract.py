@@ -84,6 +84,11 @@ STATISTIC_UNITS = {
     "hold_shields": "1",
     "hold_stress_imbalance": "1",
     "hold_flux_drift": "1",
+    "hold_drag_normalised": "1",
+    "hold_lift_normalised": "1",
+    "hold_torque_normalised": "1",
+    "hold_rolling_criterion": "1",
+    "hold_rolling_criterion_with_torque": "1",
 }
 """Units of the statistics the core is expected to report (the onset statistics and the forcing protocol's,
 :data:`mics_core.cases.incipient_motion.PROTOCOL_STATISTICS`); other keys pass through as 'unknown'."""

@@ -173,6 +173,11 @@ class ThresholdSearchSpec(BaseModel):
     relative_tolerance: Number | None = Field(None, gt=0, lt=1, description="Stop when the bracket is narrower than this fraction of its upper end [1] (0.02: θ_c to 2 %); null = tolerance only.")
     horizon: Number | None = Field(None, gt=0, description="Onset counts only within this time after the forcing starts (the release for hold_release) [s]; required except for hold_release, whose release window is the horizon.")
     max_runs: Integer = Field(30, ge=2, description="Largest number of runs per search group [1].")
+    criterion: Literal["left_pocket", "held_moment"] | None = Field(None, description=(
+        "What 'the grain moves' means [choice]; null = by protocol (hold_release: left_pocket, the released grain leaves "
+        "its pocket within the release window; otherwise onset C1 within the horizon). 'held_moment' (hold_release, "
+        "pressure_drop_ratio only): the steady moment balance of the held grain about its downstream contact, D_m ≥ 0 "
+        "at the end of the hold — the release-window-free limit (docs/method.md §8d)."))
 
     @model_validator(mode="after")
     def _ordered(self) -> "ThresholdSearchSpec":
@@ -591,6 +596,13 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
                 errors.append(Problem("search.horizon", (
                     f"a search with forcing.protocol '{protocol}' needs a horizon [s]: under that forcing the flow keeps changing, "
                     f"so 'the grain moves' only means something within a stated time (hold_release needs none: its release window is the horizon)")))
+            if study.search.criterion is not None and protocol != "hold_release":
+                errors.append(Problem("search.criterion", (
+                    f"criterion '{study.search.criterion}' judges the held grain or its release: it needs case.forcing.protocol "
+                    f"'hold_release', got '{protocol}' (leave criterion out for onset within the horizon)")))
+            if study.search.criterion == "held_moment" and study.search.parameter != "pressure_drop_ratio":
+                errors.append(Problem("search.criterion", "criterion 'held_moment' searches the pressure-drop ratio, not "
+                                      f"'{study.search.parameter}'"))
             if study.search.parameter == "forcing.oscillation_amplitude" and protocol != "oscillatory":
                 errors.append(Problem("search.parameter", f"searching the wave amplitude needs case.forcing.protocol 'oscillatory', got '{protocol}'"))
             if study.search.horizon is not None and case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon and protocol != "hold_release":

@@ -77,7 +77,8 @@ SEARCH_COLUMNS = {
     "group": (STRING, "", "swept values that define the search group (JSON)"),
     "status": (STRING, "", "converged | onset_at_lower | no_onset_at_upper | failed | max_runs | running"),
     "parameter": (STRING, "", "the bisected parameter (pressure_drop_ratio or forcing.oscillation_amplitude)"),
-    "criterion": (STRING, "", "left_pocket (hold_release: C1 and C2 within the release window) | onset_within_horizon (C1 within the horizon)"),
+    "criterion": (STRING, "", "left_pocket (hold_release: C1 and C2 within the release window) | held_moment (hold_release: the held "
+                              "grain's steady moment balance D_m >= 0) | onset_within_horizon (C1 within the horizon)"),
     "lower": ("float64", "1", "largest value found at which the grain does not move (criterion)"),
     "upper": ("float64", "1", "smallest value found at which the grain moves"),
     "width": ("float64", "1", "upper - lower"),
@@ -86,6 +87,8 @@ SEARCH_COLUMNS = {
     "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release)"),
     "critical_shields_upper": ("float64", "1", "upper x s/(s-1) H/L"),
     "critical_shields_estimate": ("float64", "1", "midpoint x s/(s-1) H/L"),
+    "critical_ratio_interpolated": ("float64", "1", "held_moment: the ratio where D_m(r), linear between the bracket ends, is 0 (NaN otherwise)"),
+    "critical_shields_interpolated": ("float64", "1", "critical_ratio_interpolated x s/(s-1) H/L"),
     "protocol": (STRING, "", "forcing protocol of the group's cases"),
     "grain_size": ("float64", "1", "dimensionless grain size D_gr = d (g (s - 1)/nu^2)^(1/3)"),
     "domain_height": ("float64", "1", "channel height H over d (enters theta = r s/(s-1) H/L and the static model)"),
@@ -142,6 +145,8 @@ def threshold_search_frame(groups: Sequence[Mapping[str, Any]], cases: Mapping[s
                      "critical_ratio_estimate": 0.5 * (upper + lower),
                      "critical_shields_lower": lower * factor, "critical_shields_upper": upper * factor,
                      "critical_shields_estimate": 0.5 * (upper + lower) * factor,
+                     "critical_ratio_interpolated": extract.as_float(group.get("interpolated")),
+                     "critical_shields_interpolated": extract.as_float(group.get("interpolated")) * factor,
                      "tolerance": group.get("tolerance"), "relative_tolerance": group.get("relative_tolerance"),
                      "horizon": group.get("horizon"), "runs": len(group.get("runs", [])),
                      "case_ids": " ".join(run["case_id"] for run in group.get("runs", [])), "message": group.get("message")})
@@ -159,7 +164,8 @@ infinite-window one as W^-p; measured p ≈ 1.2, docs/validation.md §9)."""
 THRESHOLD_CONVERGENCE_COLUMNS = {
     "group": (STRING, "", "the search group without the refined key (JSON)"),
     "key": (STRING, "", "the refined key: cells_per_diameter (grid convergence) or forcing.release_window (W-convergence)"),
-    "quantity": (STRING, "", "critical_shields_estimate (or critical_ratio_estimate when no Shields factor applies)"),
+    "quantity": (STRING, "", "critical_shields_estimate (or critical_ratio_estimate when no Shields factor applies; the "
+                             "_interpolated root for held_moment searches)"),
     **{name: ("float64", "1", f"Richardson/GCI: {name}") for name in (
         "resolution_fine", "resolution_medium", "resolution_coarse", "value_fine", "value_medium", "value_coarse")},
     "convergence": (STRING, "", "monotone | oscillatory | divergent | undetermined | insufficient | incomplete | exact"),
@@ -187,6 +193,9 @@ def threshold_convergence_frame(search_frame: pd.DataFrame, key: str = "cells_pe
         use_shields = all(math.isfinite(extract.as_float(row["critical_shields_estimate"])) for _, row in members)
         quantity = "critical_shields_estimate" if use_shields else "critical_ratio_estimate"
         done = [(n, row) for n, row in members if row["status"] == "converged"]
+        if done and all(math.isfinite(extract.as_float(row.get("critical_shields_interpolated" if use_shields else
+                                                                  "critical_ratio_interpolated"))) for _, row in done):
+            quantity = quantity.replace("_estimate", "_interpolated")  # held_moment: the interpolated root
         result = extract.grid_convergence([n for n, _ in done], [row[quantity] for _, row in done])
         finest = max(done, key=lambda item: item[0])[1] if done else None
         width = math.nan

@@ -6,6 +6,10 @@ default, or the wave amplitude ``forcing.oscillation_amplitude`` — at which th
 
 * ``hold_release`` protocol (horizon-free): the released grain **leaves its pocket** — onset C1 *and* release C2
   within the release window W (the run's length; ``horizon`` [s], if given, shortens it);
+* ``hold_release`` with ``search.criterion: held_moment`` (horizon- and window-free): the **held grain's steady
+  moment balance** about its downstream contact tips it, D_m = D − 2 m_f/d ≥ 0 at the end of the hold (the
+  statistic ``hold_rolling_criterion_with_torque``); the limit W → ∞ of ``left_pocket``. The bracket's two D_m
+  values also give a linearly interpolated root (``interpolated`` in ``search.json``);
 * the other protocols: rolling onset C1 within ``horizon`` seconds of the forcing start (the threshold then
   depends on the horizon: under a constant ΔP the flow keeps accelerating).
 
@@ -45,15 +49,36 @@ LEFT_POCKET = "left_pocket"
 """Criterion of hold_release: C1 and C2 within the release window (and within the horizon, if given)."""
 ONSET_WITHIN_HORIZON = "onset_within_horizon"
 """Criterion of the other protocols: C1 within the horizon."""
+HELD_MOMENT = "held_moment"
+"""hold_release, on request: the held grain's steady moment balance D_m ≥ 0 (no release window)."""
+HELD_MOMENT_STATISTIC = "hold_rolling_criterion_with_torque"
+"""The run statistic the held-moment criterion reads: D_m/|F_G| of the held steady force and torque [1]."""
 
 
-def moved(events: Mapping[str, Any], criterion: str, horizon: float | None) -> bool:
+def moved(events: Mapping[str, Any], criterion: str, horizon: float | None,
+          statistics: Mapping[str, Any] | None = None) -> bool:
     """Whether a finished run counts as "the grain moved" under ``criterion`` (module docstring)."""
+    if criterion == HELD_MOMENT:
+        margin = as_float((statistics or {}).get(HELD_MOMENT_STATISTIC))
+        if not math.isfinite(margin):
+            raise ValueError(f"criterion {HELD_MOMENT}: the run reports no finite {HELD_MOMENT_STATISTIC} "
+                             "(only hold_release runs do)")
+        return margin >= 0.0
     t_c1, t_c2 = as_float(events.get("t_C1")), as_float(events.get("t_C2"))
     limit = math.inf if horizon is None else horizon
     if criterion == LEFT_POCKET:
         return math.isfinite(t_c1) and math.isfinite(t_c2) and t_c2 <= limit
     return rolled_within(events, limit)
+
+
+def interpolated_root(runs: list[Mapping[str, Any]], lower: float, upper: float) -> float:
+    """Linear interpolation of the held moment D_m(r) between the bracket ends' runs: the r with D_m = 0
+    (NaN when an end has no finite D_m) [1]."""
+    margins = {run["value"]: as_float(run.get("held_moment")) for run in runs if run.get("state") == "done"}
+    low, high = margins.get(lower, math.nan), margins.get(upper, math.nan)
+    if not (math.isfinite(low) and math.isfinite(high)) or high == low:
+        return math.nan
+    return lower + (upper - lower) * (0.0 - low) / (high - low)
 
 
 @dataclass
@@ -100,9 +125,16 @@ class SearchGroup:
     def record(self, ratio: float, case_id: str, state: str, result: Mapping[str, Any] | None,
                reason: str | None = None) -> None:
         events = (result or {}).get("events") or {}
-        rolled = moved(events, self.criterion, self.horizon) if state == "done" else None
+        statistics = (result or {}).get("statistics") or {}
+        rolled = None
+        if state == "done":
+            try:
+                rolled = moved(events, self.criterion, self.horizon, statistics)
+            except ValueError as error:
+                state, reason = "unusable", str(error)
         self.runs.append({"value": ratio, self.parameter: ratio, "case_id": case_id, "state": state, "rolled": rolled,
-                          "t_C1": as_float(events.get("t_C1")), "t_C2": as_float(events.get("t_C2"))})
+                          "t_C1": as_float(events.get("t_C1")), "t_C2": as_float(events.get("t_C2")),
+                          "held_moment": as_float(statistics.get(HELD_MOMENT_STATISTIC))})
         if state != "done":
             self.status = "failed"
             self.message = f"run at {self.parameter} = {ratio:.6g} ({case_id}) did not finish: {state}" + (f" ({reason})" if reason else "")
@@ -116,8 +148,13 @@ class SearchGroup:
             self.upper_checked = True
             if not rolled and self.status == "running":
                 self.status = "no_onset_at_upper"
-                within = "its pocket within the release window" if self.criterion == LEFT_POCKET else f"rolling within {self.horizon:g} s"
-                self.message = f"no {'leaving ' if self.criterion == LEFT_POCKET else ''}{within} at the upper end {self.parameter} = {ratio:.6g}: raise the bracket"
+                if self.criterion == HELD_MOMENT:
+                    what = "the held grain's steady moment balance D_m is negative (the flow does not tip it)"
+                elif self.criterion == LEFT_POCKET:
+                    what = "no leaving its pocket within the release window"
+                else:
+                    what = f"no rolling within {self.horizon:g} s"
+                self.message = f"{what} at the upper end {self.parameter} = {ratio:.6g}: raise the bracket"
         elif rolled:
             self.upper = ratio
         else:
@@ -127,7 +164,13 @@ class SearchGroup:
         return {"group": self.group, "status": self.status, "message": self.message, "lower": self.lower, "upper": self.upper,
                 "tolerance": self.tolerance, "relative_tolerance": self.relative_tolerance, "horizon": self.horizon,
                 "parameter": self.parameter, "criterion": self.criterion, "shields_factor": self.shields_factor,
-                "runs": self.runs}
+                "interpolated": self.interpolated(), "runs": self.runs}
+
+    def interpolated(self) -> float:
+        """held_moment: the linearly interpolated root of D_m(r) in the final bracket (NaN otherwise) [1]."""
+        if self.criterion != HELD_MOMENT or self.status != "converged":
+            return math.nan
+        return interpolated_root(self.runs, self.lower, self.upper)
 
 
 def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tuple[str, float]:
@@ -137,6 +180,11 @@ def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tu
     case = planned.case.model_dump(mode="json") if hasattr(planned.case, "model_dump") else dict(planned.case)
     forcing = (case.get("forcing") or {}).get("protocol", "impulsive")
     criterion = LEFT_POCKET if forcing == "hold_release" else ONSET_WITHIN_HORIZON
+    if study.search is not None and study.search.criterion is not None:
+        if forcing != "hold_release":
+            raise ValueError(f"search.criterion '{study.search.criterion}' needs forcing.protocol 'hold_release', "
+                             f"group {dict(assignment)} has '{forcing}'")
+        criterion = study.search.criterion
     s = as_float(case.get("specific_gravity"))
     factor = s / (s - 1.0) * as_float(case.get("domain_height")) / as_float(case.get("domain_length")) if s > 1.0 else math.nan
     return criterion, factor
@@ -194,6 +242,10 @@ def describe(groups: list[SearchGroup]) -> list[str]:
             if group.parameter == "pressure_drop_ratio" and math.isfinite(group.shields_factor):
                 shields = f", θ_c in [{group.lower * group.shields_factor:.4g}, {group.upper * group.shields_factor:.4g}]"
             name = {"pressure_drop_ratio": "pressure-drop ratio", "forcing.oscillation_amplitude": "wave amplitude"}.get(group.parameter, group.parameter)
+            root = group.interpolated()
+            if math.isfinite(root):
+                shields += f"; D_m = 0 interpolated at {root:.6g}" + (
+                    f" (θ_c {root * group.shields_factor:.4g})" if math.isfinite(group.shields_factor) else "")
             lines.append(f"{label}: critical {name} in [{group.lower:.6g}, {group.upper:.6g}]{shields} "
                          f"(width {group.upper - group.lower:.3g}, {100 * (group.upper - group.lower) / group.upper:.2g} % of the upper end; "
                          f"criterion {group.criterion}) after {len(group.runs)} runs")

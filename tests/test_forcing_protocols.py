@@ -116,6 +116,21 @@ def test_hold_release_holds_until_steady_and_knows_its_shields_number(held_then_
     assert set(PROTOCOL_STATISTICS) <= set(result.statistics)
 
 
+def test_row_zero_is_the_held_steady_state_and_its_moment_balance_is_reported(held_then_released):
+    """Row 0 of the released series is the last held step (not the settled still-water state): its force is the
+    held grain's steady force, and the hold statistics are that row's D, D_m = D − 2 m_f/d and normalised forces."""
+    case, result = held_then_released
+    hold, series, statistics = result.hold, result.time_series, result.statistics
+    weight = abs(result.setup.submerged_weight)
+    assert series["drag"][0] == hold.drag > 0.05 * weight  # the steady flow's drag, not the still water's zero
+    assert series["lift"][0] == hold.lift and series["fluid_torque"][0] == hold.fluid_torque
+    assert statistics["hold_drag_normalised"] == pytest.approx(hold.drag / weight, rel=1e-12)
+    assert statistics["hold_rolling_criterion"] == pytest.approx(series["rolling_criterion"][0], rel=1e-12)
+    assert statistics["hold_rolling_criterion_with_torque"] == pytest.approx(series["rolling_criterion_with_torque"][0], rel=1e-12)
+    assert statistics["hold_rolling_criterion_with_torque"] == pytest.approx(
+        statistics["hold_rolling_criterion"] - statistics["hold_torque_normalised"], rel=1e-12)
+
+
 def test_a_hold_that_cannot_become_steady_says_so():
     case = _with(ForcingProtocol.HOLD_RELEASE, max_hold_time=0.5, steadiness_window=0.25)
     with pytest.raises(SteadinessNotReached, match=r"holding: the flow around the held grain is not steady after .* "

@@ -13,7 +13,7 @@ from mics_study.cli import app
 from mics_study.tables import read_table
 from mics_study.threshold import expected_runs
 
-from test_study_support import fake_reference, markers, threshold_within
+from test_study_support import critical_ratio, fake_reference, markers, threshold_within
 
 cli = CliRunner()
 
@@ -155,3 +155,35 @@ def test_search_without_a_horizon_is_refused_unless_hold_release(tmp_path):
     spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=tmp_path / "run")).replace("forcing: {protocol: hold_release}", "forcing: {protocol: ramp}"))
     result = cli.invoke(app, ["validate", str(spec)])
     assert result.exit_code == 2 and "search.horizon: a search with forcing.protocol 'ramp' needs a horizon" in result.output
+
+
+def test_held_moment_search_brackets_the_root_of_the_held_moment_and_interpolates_it(tmp_path):
+    """criterion held_moment: "moves" = the held grain's steady D_m ≥ 0, whatever happens after the release; the
+    bracket closes around the fake's root r0 (where its leaving-the-pocket threshold would be higher), and the
+    linear interpolation between the bracket ends' D_m is the fake's exact (linear) root."""
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=directory)).replace(
+        "relative_tolerance: 0.02}", "relative_tolerance: 0.02, criterion: held_moment}"))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0, result.output
+    search = json.loads((directory / "search.json").read_text())
+    for group in search["groups"]:
+        root = critical_ratio(group["group"]["specific_gravity"])
+        assert group["criterion"] == "held_moment" and group["status"] == "converged"
+        assert group["lower"] < root <= group["upper"] and group["upper"] - group["lower"] <= 0.02 * group["upper"]
+        assert group["interpolated"] == pytest.approx(root, rel=1e-9)
+        case = IncipientMotionCase(specific_gravity=group["group"]["specific_gravity"], forcing_steps=1000)
+        assert threshold_within(case, case.forcing_steps * case.time_step) > group["upper"]  # not the window's threshold
+    table = read_table(directory / "tables" / "threshold_search.parquet")
+    assert list(table["critical_ratio_interpolated"]) == pytest.approx(
+        [critical_ratio(json.loads(text)["specific_gravity"]) for text in table["group"]], rel=1e-9)
+    assert "D_m = 0 interpolated at" in result.output
+
+
+def test_held_moment_criterion_needs_hold_release(tmp_path):
+    spec = tmp_path / "search.yaml"
+    spec.write_text(textwrap.dedent(SEARCH.format(directory=tmp_path / "run")).replace(
+        "horizon: 0.1}", "horizon: 0.1, criterion: held_moment}"))
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2 and "search.criterion: criterion 'held_moment' judges the held grain" in result.output

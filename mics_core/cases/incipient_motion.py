@@ -377,6 +377,11 @@ class HoldReport:
     steps, time [s] : how long the grain was held. stress_imbalance, flux_drift : the steadiness test's measured
     ratios when it passed [1]. bed_shear_stress : the steady bed stress ΔP H/L [Pa]; shields : θ = τ/((ρ_s − ρ_f) g d)
     [1]. bed_shear_stress_budget : the momentum-budget stress averaged over the steadiness window [Pa].
+    drag, lift [N/m], fluid_torque [N m/m] : the fluid force and torque on the held grain in the last held step.
+    rolling_criterion : D/|F_G| of that force about the downstream contact (forces through the centre) [1].
+    rolling_criterion_with_torque : D_m/|F_G| = (D − 2 m_f/d)/|F_G|, the steady moment balance with the fluid torque:
+        positive means the steady flow would tip the grain out of its pocket (the held-moment threshold of
+        docs/method.md §8d) [1].
     """
 
     steps: int
@@ -386,6 +391,11 @@ class HoldReport:
     bed_shear_stress: float
     shields: float
     bed_shear_stress_budget: float
+    drag: float = math.nan
+    lift: float = math.nan
+    fluid_torque: float = math.nan
+    rolling_criterion: float = math.nan
+    rolling_criterion_with_torque: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -524,7 +534,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     hold = None
     forcing_steps = case.forcing_steps
     if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE:
-        hold = _hold_until_steady(simulation, case, setup, progress)
+        hold, report = _hold_until_steady(simulation, case, setup, progress)  # row 0 = the held steady state
         forcing_steps = max(1, math.ceil(case.forcing.release_window * setup.time_scale / dt - 1e-9))
 
     # -- phase 3: forcing (after the release for HOLD_RELEASE) --------------------------------
@@ -620,6 +630,11 @@ PROTOCOL_STATISTICS: dict[str, str] = {
     "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), hold_release only)",
     "hold_stress_imbalance": "1",
     "hold_flux_drift": "1",
+    "hold_drag_normalised": "1 (F_D/|F_G| on the held grain at the end of the hold, hold_release only)",
+    "hold_lift_normalised": "1 (F_L/|F_G|, ditto)",
+    "hold_torque_normalised": "1 (2 m_f/(d |F_G|), ditto)",
+    "hold_rolling_criterion": "1 (D/|F_G| of the held steady force)",
+    "hold_rolling_criterion_with_torque": "1 (D_m/|F_G| of the held steady force and torque; > 0: the steady flow tips the grain)",
 }
 """Statistics every run adds for its forcing protocol (NaN where they do not apply)."""
 
@@ -659,13 +674,20 @@ def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, 
         "hold_shields": hold.shields if hold else math.nan,
         "hold_stress_imbalance": hold.stress_imbalance if hold else math.nan,
         "hold_flux_drift": hold.flux_drift if hold else math.nan,
+        "hold_drag_normalised": hold.drag / abs(setup.submerged_weight) if hold else math.nan,
+        "hold_lift_normalised": hold.lift / abs(setup.submerged_weight) if hold else math.nan,
+        "hold_torque_normalised": (2.0 * hold.fluid_torque / (case.particle_diameter * abs(setup.submerged_weight))
+                                   if hold else math.nan),
+        "hold_rolling_criterion": hold.rolling_criterion if hold else math.nan,
+        "hold_rolling_criterion_with_torque": hold.rolling_criterion_with_torque if hold else math.nan,
     }
 
 
 def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase, setup: IncipientMotionSetup,
-                       progress: Progress | None) -> HoldReport:
+                       progress: Progress | None) -> tuple[HoldReport, CoupledStepReport]:
     """HOLD_RELEASE: hold the mobile grain where it settled, drive the flow at ΔP until it is steady
-    (:mod:`mics_core.steadiness`), then free the grain (docs/method.md §8d). Raises :class:`SteadinessNotReached`."""
+    (:mod:`mics_core.steadiness`), then free the grain (docs/method.md §8d). Returns the hold's report and the
+    last held step's report (the forcing series' row 0). Raises :class:`SteadinessNotReached`."""
     settings, tau, grid = case.forcing, setup.time_scale, setup.grid
     dt = simulation.settings.time_step
     simulation.hold([setup.mobile_index])
@@ -698,8 +720,16 @@ def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase,
     simulation.release_held()
     stress = setup.pressure_drop * grid.length_y / grid.length_x
     budget = stress * (1.0 - check.stress_imbalance)  # ⟨τ_b⟩_W = (ΔP H − ΔP_x/W)/L, momentum still rising
-    return HoldReport(outcome.steps, simulation.state.time, check.stress_imbalance, check.flux_drift, stress,
-                      quasi_steady_shields(case, setup.pressure_drop), budget)
+    m, weight, d = setup.mobile_index, abs(setup.submerged_weight), case.particle_diameter
+    drag, lift = (float(v) for v in outcome.report.forces.fluid_force[m])
+    torque = float(outcome.report.forces.fluid_torque[m])
+    particles = simulation.particles
+    alpha = float(_diag.pivot_angle(particles.position[m], particles.position[setup.downstream_index], grid.length_x))
+    criterion = float(_diag.rolling_criterion(drag, lift, weight, alpha)) / weight
+    hold = HoldReport(outcome.steps, simulation.state.time, check.stress_imbalance, check.flux_drift, stress,
+                      quasi_steady_shields(case, setup.pressure_drop), budget, drag, lift, torque, criterion,
+                      criterion - 2.0 * torque / (d * weight))
+    return hold, outcome.report
 
 
 def _finish_series(rows: dict, case: IncipientMotionCase, setup: IncipientMotionSetup) -> dict:
