@@ -178,6 +178,9 @@ class ThresholdSearchSpec(BaseModel):
         "its pocket within the release window; otherwise onset C1 within the horizon). 'held_moment' (hold_release, "
         "pressure_drop_ratio only): the steady moment balance of the held grain about its downstream contact, D_m ≥ 0 "
         "at the end of the hold — the release-window-free limit (docs/method.md §8d)."))
+    method: Literal["bisection", "interpolation"] = Field("bisection", description=(
+        "How the next values are chosen [choice]: 'bisection' (the bracket's midpoint) or, with criterion held_moment, "
+        "'interpolation' (the root of D_m interpolated between the bracket ends, ± 0.4 × the tolerance, run side by side)."))
 
     @model_validator(mode="after")
     def _ordered(self) -> "ThresholdSearchSpec":
@@ -600,6 +603,9 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
                 errors.append(Problem("search.criterion", (
                     f"criterion '{study.search.criterion}' judges the held grain or its release: it needs case.forcing.protocol "
                     f"'hold_release', got '{protocol}' (leave criterion out for onset within the horizon)")))
+            if study.search.method == "interpolation" and study.search.criterion != "held_moment":
+                errors.append(Problem("search.method", "method 'interpolation' interpolates the held moment D_m: it needs "
+                                      "criterion 'held_moment' (the other criteria give only moved / did not move)"))
             if study.search.criterion == "held_moment" and study.search.parameter != "pressure_drop_ratio":
                 errors.append(Problem("search.criterion", "criterion 'held_moment' searches the pressure-drop ratio, not "
                                       f"'{study.search.parameter}'"))

@@ -75,7 +75,7 @@ def parameter_columns(case_type: str = "incipient_motion") -> dict[str, tuple[st
 
 SEARCH_COLUMNS = {
     "group": (STRING, "", "swept values that define the search group (JSON)"),
-    "status": (STRING, "", "converged | onset_at_lower | no_onset_at_upper | failed | max_runs | running"),
+    "status": (STRING, "", "converged | onset_at_lower | no_onset_at_upper | failed | max_runs | non_monotone | running"),
     "parameter": (STRING, "", "the bisected parameter (pressure_drop_ratio or forcing.oscillation_amplitude)"),
     "criterion": (STRING, "", "left_pocket (hold_release: C1 and C2 within the release window) | held_moment (hold_release: the held "
                               "grain's steady moment balance D_m >= 0) | onset_within_horizon (C1 within the horizon)"),

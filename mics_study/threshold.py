@@ -18,7 +18,14 @@ default, or the wave amplitude ``forcing.oscillation_amplitude`` — at which th
 2. while the bracket is wider than ``tolerance`` (absolute) or ``relative_tolerance`` × upper: run the midpoint;
    it becomes the new upper end if the grain moves, else the new lower end.
 
-Runs per converging group: 2 + ⌈log₂(width/tolerance)⌉. Every run is an ordinary case directory named by its
+``search.method: interpolation`` (held_moment only) replaces the midpoint by the root r* of D_m interpolated
+linearly between the bracket ends and runs r* ± δ side by side (δ = 0.4 × the tolerance at r*, so a straddle
+closes the bracket to 0.8 × tolerance in one round); a point outside the bracket is dropped. With a D_m(r) close
+to linear this converges in one or two rounds after the ends instead of ⌈log₂(width/tolerance)⌉. Either way the
+bracket ends move only inwards; a larger value that stays while a smaller one moves ends the group with status
+``non_monotone``.
+
+Runs per converging group (bisection): 2 + ⌈log₂(width/tolerance)⌉. Every run is an ordinary case directory named by its
 content hash, so an interrupted search resumes by running it again (the bisection is deterministic; finished
 cases are reused). A failed run (including a hold that never became steady, ``not_steady``) stops its group with
 status ``failed`` and the run's reason. With ``parameter: pressure_drop_ratio`` the bracket is also given as a
@@ -51,6 +58,10 @@ ONSET_WITHIN_HORIZON = "onset_within_horizon"
 """Criterion of the other protocols: C1 within the horizon."""
 HELD_MOMENT = "held_moment"
 """hold_release, on request: the held grain's steady moment balance D_m ≥ 0 (no release window)."""
+BISECTION = "bisection"
+"""Search method: the bracket's midpoint each round."""
+INTERPOLATION = "interpolation"
+"""Search method (held_moment only): the interpolated root of D_m ± δ each round (module docstring)."""
 HELD_MOMENT_STATISTIC = "hold_rolling_criterion_with_torque"
 """The run statistic the held-moment criterion reads: D_m/|F_G| of the held steady force and torque [1]."""
 
@@ -100,6 +111,7 @@ class SearchGroup:
     runs: list[dict[str, Any]] = field(default_factory=list)
     lower_checked: bool = False
     upper_checked: bool = False
+    method: str = BISECTION
 
     def converged(self) -> bool:
         width = self.upper - self.lower
@@ -120,7 +132,21 @@ class SearchGroup:
             self.status = "max_runs"
             self.message = f"stopped after {len(self.runs)} runs with the bracket [{self.lower:.6g}, {self.upper:.6g}]"
             return []
+        if self.method == INTERPOLATION:
+            proposals = self._interpolation_proposals()
+            if proposals:
+                return proposals
         return [0.5 * (self.lower + self.upper)]
+
+    def _interpolation_proposals(self) -> list[float]:
+        """r* ± δ inside the bracket, r* the interpolated root of D_m; empty when there is no usable r*."""
+        root = interpolated_root(self.runs, self.lower, self.upper)
+        if not (math.isfinite(root) and self.lower < root < self.upper):
+            return []
+        tolerances = [t for t in (self.tolerance, None if self.relative_tolerance is None else self.relative_tolerance * root)
+                      if t is not None]
+        step = 0.4 * min(tolerances)
+        return [value for value in (root - step, root + step) if self.lower < value < self.upper]
 
     def record(self, ratio: float, case_id: str, state: str, result: Mapping[str, Any] | None,
                reason: str | None = None) -> None:
@@ -156,15 +182,19 @@ class SearchGroup:
                     what = f"no rolling within {self.horizon:g} s"
                 self.message = f"{what} at the upper end {self.parameter} = {ratio:.6g}: raise the bracket"
         elif rolled:
-            self.upper = ratio
+            self.upper = min(self.upper, ratio)
         else:
-            self.lower = ratio
+            self.lower = max(self.lower, ratio)
+        if self.status == "running" and self.lower_checked and self.upper_checked and self.lower >= self.upper:
+            self.status = "non_monotone"
+            self.message = (f"the grain moves at {self.parameter} = {self.upper:.6g} but not at the larger {self.lower:.6g}: "
+                            "no single threshold in the bracket")
 
     def document(self) -> dict[str, Any]:
         return {"group": self.group, "status": self.status, "message": self.message, "lower": self.lower, "upper": self.upper,
                 "tolerance": self.tolerance, "relative_tolerance": self.relative_tolerance, "horizon": self.horizon,
                 "parameter": self.parameter, "criterion": self.criterion, "shields_factor": self.shields_factor,
-                "interpolated": self.interpolated(), "runs": self.runs}
+                "method": self.method, "interpolated": self.interpolated(), "runs": self.runs}
 
     def interpolated(self) -> float:
         """held_moment: the linearly interpolated root of D_m(r) in the final bracket (NaN otherwise) [1]."""
@@ -197,7 +227,7 @@ def initial_groups(study: StudySpec) -> list[SearchGroup]:
     for assignment in combine_axes(study.sweep):
         criterion, factor = _criterion_and_factor(study, assignment)
         groups.append(SearchGroup(assignment, search.lower, search.upper, search.tolerance, search.horizon, search.max_runs,
-                                  search.parameter, criterion, search.relative_tolerance, factor))
+                                  search.parameter, criterion, search.relative_tolerance, factor, method=search.method))
     return groups
 
 

@@ -2,9 +2,12 @@
 #
 # Protocol hold_release: each grain settles in still water, is held where it settled while the flow develops
 # at ΔP = r ρ_s g d until it is steady (bed stress within 1 % of ΔP H/L, flux drifting < 1 % over 5 √(d/g)),
-# then released and watched for W = 10 √(d/g). It "leaves its pocket" when onset C1 and release C2 both fall in
-# that window. In the steady state the bed stress is exactly ΔP H/L, so θ = r s/(s − 1) H/L needs no fit.
-# The search bisects r per grain until the bracket is within 2 % of its upper end.
+# then released and watched for W = 10 √(d/g). Criterion held_moment: the grain moves when the steady moment
+# balance of the held grain about its downstream contact, D_m (fluid force, fluid torque and submerged weight),
+# is ≥ 0 — the limit of "leaves its pocket within W" as W → ∞, which needs no window. The release is still run
+# so the tables show what the grain does (C1, C2 within W). In the steady state the bed stress is exactly
+# ΔP H/L, so θ = r s/(s − 1) H/L needs no fit. The search bisects r per grain until the bracket is within 2 % of
+# its upper end and interpolates the root of D_m(r) between the bracket ends.
 #
 # Grains: d = 1 cm discs of s = 2.5 in two viscous fluids (ν = 1e-3 and 4e-4 m²/s: dimensionless grain sizes
 # D_gr = 2.45 and 4.5), 8 cells per d, the paper's pocket and channel. Viscous fluids keep the flow laminar and
@@ -12,7 +15,7 @@
 #   mics-study run studies/threshold.yaml && mics-study report runs/threshold
 name: threshold
 study_type: threshold_search
-description: Horizon-free critical Shields number (hold_release) for two grains.
+description: Horizon-free critical Shields number (hold_release, held-moment criterion) for two grains.
 case:
   time_step: null               # Δt = min(C Δx/√(ΔP/ρ_f), κ Δx²/ν) [s]
   forcing:
@@ -26,6 +29,7 @@ search:
   lower: 0.03                   # r = ΔP/(ρ_s g d) [1]: expected to stay
   upper: 0.15                   # [1]: expected to leave the pocket
   relative_tolerance: 0.02      # θ_c to 2 %
+  criterion: held_moment        # D_m of the held steady flow ≥ 0 (null: left_pocket, C1 and C2 within W)
 execution:
   jobs: 2
   timeout: 900                  # [s] per case

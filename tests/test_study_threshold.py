@@ -187,3 +187,45 @@ def test_held_moment_criterion_needs_hold_release(tmp_path):
         "horizon: 0.1}", "horizon: 0.1, criterion: held_moment}"))
     result = cli.invoke(app, ["validate", str(spec)])
     assert result.exit_code == 2 and "search.criterion: criterion 'held_moment' judges the held grain" in result.output
+
+
+@pytest.mark.parametrize("tolerance", ["relative_tolerance: 0.02", "tolerance: 0.004"])
+def test_interpolation_closes_the_bracket_in_one_round_after_the_ends_for_a_linear_held_moment(tmp_path, tolerance):
+    """method interpolation: the fake's D_m is linear in r, so the interpolated root is exact and r* ± δ straddle
+    it: 2 + 2 runs, and the bracket is 0.8 × the tolerance wide around the root."""
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=directory)).replace(
+        "relative_tolerance: 0.02}", f"{tolerance}, criterion: held_moment, method: interpolation}}"))
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0, result.output
+    for group in json.loads((directory / "search.json").read_text())["groups"]:
+        root = critical_ratio(group["group"]["specific_gravity"])
+        assert group["status"] == "converged" and group["method"] == "interpolation"
+        assert len(group["runs"]) == 4
+        assert group["lower"] < root <= group["upper"]
+        allowed = 0.02 * group["upper"] if "relative" in tolerance else 0.004
+        assert group["upper"] - group["lower"] == pytest.approx(0.8 * allowed, rel=0.03)
+        assert group["interpolated"] == pytest.approx(root, rel=1e-9)
+
+
+def test_interpolation_needs_the_held_moment_criterion(tmp_path):
+    spec = tmp_path / "search.yaml"
+    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=tmp_path / "run")).replace(
+        "relative_tolerance: 0.02}", "relative_tolerance: 0.02, method: interpolation}"))
+    result = cli.invoke(app, ["validate", str(spec)])
+    assert result.exit_code == 2 and "search.method: method 'interpolation' interpolates the held moment" in result.output
+
+
+def test_a_larger_value_that_stays_while_a_smaller_one_moves_is_reported_not_bracketed():
+    from mics_study.threshold import HELD_MOMENT, INTERPOLATION, SearchGroup
+
+    group = SearchGroup({}, 0.1, 0.5, None, None, 10, criterion=HELD_MOMENT, relative_tolerance=0.02, method=INTERPOLATION)
+    for ratio, margin in ((0.1, -0.4), (0.5, 0.4)):
+        group.record(ratio, f"c{ratio}", "done", {"statistics": {"hold_rolling_criterion_with_torque": margin}})
+    proposals = group.pending_ratios()
+    assert proposals == pytest.approx([0.3 - 0.4 * 0.02 * 0.3, 0.3 + 0.4 * 0.02 * 0.3])
+    group.record(proposals[0], "a", "done", {"statistics": {"hold_rolling_criterion_with_torque": 0.01}})
+    group.record(proposals[1], "b", "done", {"statistics": {"hold_rolling_criterion_with_torque": -0.01}})
+    assert group.status == "non_monotone" and "no single threshold" in group.message
+    assert group.pending_ratios() == []

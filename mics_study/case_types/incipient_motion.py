@@ -550,9 +550,12 @@ def threshold_figures(context: ReportContext) -> None:
             axis.loglog(grid, static_pivot_shields(grid, float(height)), "k--", lw=0.9,
                         label=f"static pivot, laminar steady profile, H = {height:g} d (docs/method.md §9.7)")
         estimate = done["critical_shields_estimate"].to_numpy(float)
-        half = 0.5 * (done["critical_shields_upper"].to_numpy(float) - done["critical_shields_lower"].to_numpy(float))
-        axis.errorbar(sizes, estimate, yerr=half, fmt="o", color="C3", capsize=3,
-                      label=f"θ_c, {done['protocol'].iloc[0]} (bracket)")
+        if "critical_shields_interpolated" in done:  # held_moment: the interpolated root inside its bracket
+            interpolated = done["critical_shields_interpolated"].to_numpy(float)
+            estimate = np.where(np.isfinite(interpolated), interpolated, estimate)
+        lower, upper = done["critical_shields_lower"].to_numpy(float), done["critical_shields_upper"].to_numpy(float)
+        axis.errorbar(sizes, estimate, yerr=[estimate - lower, upper - estimate], fmt="o", color="C3", capsize=3,
+                      label=f"θ_c, {done['protocol'].iloc[0]}, {done['criterion'].iloc[0]} (bracket)")
         axis.set_xlabel("dimensionless grain size D_gr [1]")
         axis.set_ylabel("critical Shields number θ_c [1]")
         axis.set_title("2-D disc pocket: horizon-free threshold")
