@@ -1,7 +1,8 @@
-# The most viscous grain of the Shields curve (ν = 5e-3 m²/s, D_gr = 0.84): studies/shields_curve.yaml's bracket
-# [0.02, 0.4] did not bracket it (the grain did not leave its pocket within W = 10 √(d/g) even at r = 0.4,
-# θ = 0.56), so it is searched here between r = 0.4 and 1.2. Same protocol and settings otherwise.
-#   mics-study run studies/shields_curve_viscous.yaml     (≈ 9 runs, ≈ 5 min on 2 cores)
+# The most viscous grain of the Shields curve (ν = 5e-3 m²/s, D_gr = 0.84) searched in a wider bracket, r from 0.1
+# to 1.2, in case studies/shields_curve.yaml's [0.02, 0.4] does not hold its root. (With the former left_pocket
+# criterion, W = 10 √(d/g), it did not: that grain only left its pocket at r ≈ 0.40.) Same protocol, criterion and
+# settings otherwise.
+#   mics-study run studies/shields_curve_viscous.yaml     (≈ 6 runs, ≈ 3 min on 2 cores)
 name: shields_curve_viscous
 study_type: threshold_search
 description: Horizon-free θ_c of the most viscous grain of the Shields curve.
@@ -12,10 +13,13 @@ case:
   forcing:
     protocol: hold_release
     max_hold_time: 600.0        # [√(d/g)]
+    release_window: 1.0         # W [√(d/g)]: not used by the criterion
 search:
-  lower: 0.4
+  lower: 0.1                    # r = ΔP/(ρ_s g d) [1]
   upper: 1.2
-  relative_tolerance: 0.02
+  relative_tolerance: 0.02      # θ_c to 2 %
+  criterion: held_moment
+  method: interpolation
 execution:
   jobs: 2
   timeout: 3600

@@ -6,8 +6,8 @@
 # balance of the held grain about its downstream contact, D_m (fluid force, fluid torque and submerged weight),
 # is ≥ 0 — the limit of "leaves its pocket within W" as W → ∞, which needs no window. The release is still run
 # so the tables show what the grain does (C1, C2 within W). In the steady state the bed stress is exactly
-# ΔP H/L, so θ = r s/(s − 1) H/L needs no fit. The search bisects r per grain until the bracket is within 2 % of
-# its upper end and interpolates the root of D_m(r) between the bracket ends.
+# ΔP H/L, so θ = r s/(s − 1) H/L needs no fit. The search runs the bracket ends, then the root of D_m(r)
+# interpolated between them ± 0.4 × 2 %, until the bracket is within 2 % of its upper end (≈ 4 runs per grain).
 #
 # Grains: d = 1 cm discs of s = 2.5 in two viscous fluids (ν = 1e-3 and 4e-4 m²/s: dimensionless grain sizes
 # D_gr = 2.45 and 4.5), 8 cells per d, the paper's pocket and channel. Viscous fluids keep the flow laminar and
@@ -30,6 +30,7 @@ search:
   upper: 0.15                   # [1]: expected to leave the pocket
   relative_tolerance: 0.02      # θ_c to 2 %
   criterion: held_moment        # D_m of the held steady flow ≥ 0 (null: left_pocket, C1 and C2 within W)
+  method: interpolation         # next r: the interpolated root of D_m ± 0.4 × tolerance, run side by side
 execution:
   jobs: 2
   timeout: 900                  # [s] per case
