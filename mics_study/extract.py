@@ -84,6 +84,8 @@ STATISTIC_UNITS = {
     "hold_shields": "1",
     "hold_stress_imbalance": "1",
     "hold_flux_drift": "1",
+    "quasi_steady_shields_at_moment_balance": "1",
+    "budget_shields_at_moment_balance": "1",
     "hold_drag_normalised": "1",
     "hold_lift_normalised": "1",
     "hold_torque_normalised": "1",

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from mics_core.cases.incipient_motion import (PROTOCOL_STATISTICS, ForcingProtocol, ForcingSettings, IncipientMotionCase,
-                                              SteadinessNotReached, build, forcing_schedule, quasi_steady_shields, run)
+                                              SteadinessNotReached, build, forcing_schedule, protocol_statistics,
+                                              quasi_steady_shields, run)
 from mics_core.steadiness import SteadinessCriterion, check_steadiness, exponential_pass_time
 
 # a small viscous case (D_gr ≈ 2.5) that becomes steady within a few hundred steps: 4 cells per d, H = 3 d
@@ -152,3 +153,17 @@ def test_ramp_and_oscillatory_series_carry_their_pressure_drop():
     # the momentum budget uses ΔP(t): from rest the early bed stress is far below the ramp's ΔP H/L
     tau_b = ramp.time_series["bed_shear_stress"]
     assert np.isfinite(tau_b).all()
+
+
+def test_theta_at_the_moment_balance_is_read_where_d_m_turns_positive():
+    """quasi_steady_shields_at_moment_balance / budget_shields_at_moment_balance: ΔP and the budget θ interpolated
+    at t_D_torque (NaN when D_m never turns positive)."""
+    case = _with(ForcingProtocol.RAMP, ramp_rate=0.1)
+    setup = build(case)
+    series = {"time": np.array([0.0, 1.0, 2.0]), "pressure_drop": np.array([0.0, 10.0, 20.0]),
+              "shields": np.array([0.0, 0.1, 0.3])}
+    statistics = protocol_statistics(case, setup, series, {"t_C1": math.nan, "t_D_torque": 1.5}, None)
+    assert statistics["quasi_steady_shields_at_moment_balance"] == pytest.approx(quasi_steady_shields(case, 15.0), rel=1e-12)
+    assert statistics["budget_shields_at_moment_balance"] == pytest.approx(0.2, rel=1e-12)
+    never = protocol_statistics(case, setup, series, {"t_C1": math.nan, "t_D_torque": math.nan}, None)
+    assert math.isnan(never["budget_shields_at_moment_balance"]) and math.isnan(never["quasi_steady_shields_at_moment_balance"])

@@ -43,7 +43,8 @@ def test_ramp_extrapolation_to_zero_rate():
     rates = np.array([0.001, 0.002, 0.004, 0.008])
     summary = pd.DataFrame({"status": "done", "rolling_onset_reached": True, "forcing.ramp_rate": rates,
                             "specific_gravity": 2.5, "quasi_steady_shields_at_onset": 0.15 + 3.0 * rates,
-                            "ratio_at_onset": (0.15 + 3.0 * rates) / 1.39, "onset_shields": 0.12 + 1.0 * rates})
+                            "ratio_at_onset": (0.15 + 3.0 * rates) / 1.39, "onset_shields": 0.12 + 1.0 * rates,
+                            "budget_shields_at_moment_balance": 0.08 + 2.0 * rates})
     frame, _ = ramp_frame(summary, ["forcing.ramp_rate"])
     row = frame.iloc[0]
     assert row["rates"] == 4 and row["smallest_rate"] == 0.001
@@ -51,6 +52,7 @@ def test_ramp_extrapolation_to_zero_rate():
     assert row["zero_rate_shields_standard_error"] == pytest.approx(0.0, abs=1e-12)
     assert row["ratio_at_onset_zero_rate"] == pytest.approx(0.15 / 1.39, rel=1e-12)
     assert row["zero_rate_budget_shields"] == pytest.approx(0.12, rel=1e-12)
+    assert row["zero_rate_budget_shields_at_moment_balance"] == pytest.approx(0.08, rel=1e-12)
     one = ramp_frame(summary.iloc[:1], ["forcing.ramp_rate"])[0].iloc[0]
     assert one["rates"] == 1 and np.isnan(one["zero_rate_shields"])  # one rate cannot be extrapolated
 

@@ -630,6 +630,8 @@ PROTOCOL_STATISTICS: dict[str, str] = {
     "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), hold_release only)",
     "hold_stress_imbalance": "1",
     "hold_flux_drift": "1",
+    "quasi_steady_shields_at_moment_balance": "1 (ΔP(t_D_torque) H/(L (ρ_s − ρ_f) g d): when D_m first turns positive)",
+    "budget_shields_at_moment_balance": "1 (the momentum-budget θ the flow exerts at t_D_torque)",
     "hold_drag_normalised": "1 (F_D/|F_G| on the held grain at the end of the hold, hold_release only)",
     "hold_lift_normalised": "1 (F_L/|F_G|, ditto)",
     "hold_torque_normalised": "1 (2 m_f/(d |F_G|), ditto)",
@@ -663,6 +665,8 @@ def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, 
     unit = pressure_drop_of(case, 1.0)
     onset = events.get("t_C1", math.nan)
     drop = float(np.interp(onset, series["time"], series["pressure_drop"])) if math.isfinite(onset) else math.nan
+    tipping = events.get("t_D_torque", math.nan)
+    at_tipping = (lambda name: float(np.interp(tipping, series["time"], series[name]))) if math.isfinite(tipping) else (lambda name: math.nan)
     period = math.nan
     if case.forcing.protocol is ForcingProtocol.OSCILLATORY and math.isfinite(onset):
         period = float(math.floor(onset / (case.forcing.oscillation_period * setup.time_scale)) + 1)
@@ -670,6 +674,8 @@ def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, 
         "ratio_at_onset": drop / unit,
         "quasi_steady_shields_at_onset": quasi_steady_shields(case, drop),
         "onset_wave_period": period,
+        "quasi_steady_shields_at_moment_balance": quasi_steady_shields(case, at_tipping("pressure_drop")),
+        "budget_shields_at_moment_balance": at_tipping("shields"),
         "hold_time_normalised": hold.time / setup.time_scale if hold else math.nan,
         "hold_shields": hold.shields if hold else math.nan,
         "hold_stress_imbalance": hold.stress_imbalance if hold else math.nan,

@@ -469,6 +469,8 @@ RAMP_COLUMNS = {
     "slope": ("float64", "sqrt(d/g)", "d theta_onset / d rate of the fit"),
     "ratio_at_onset_zero_rate": ("float64", "1", "the same extrapolation for r = Delta P/(rho_s g d) at onset"),
     "zero_rate_budget_shields": ("float64", "1", "the same extrapolation for the momentum-budget theta at onset (the bed stress the flow exerts, which lags Delta P)"),
+    "zero_rate_budget_shields_at_moment_balance": ("float64", "1", "the same extrapolation for the momentum-budget theta at t_D_torque, "
+                                                   "when the grain's moment balance D_m first turns positive (compare with held_moment)"),
 }
 
 
@@ -490,7 +492,7 @@ def ramp_frame(summary: pd.DataFrame, swept: Sequence[str]) -> tuple[pd.DataFram
         row = {"group": json.dumps({key: group.iloc[0][key] for key in keys}, sort_keys=True, default=str), "rates": int(rates.size),
                "smallest_rate": math.nan, "shields_at_smallest_rate": math.nan, "zero_rate_shields": math.nan,
                "zero_rate_shields_standard_error": math.nan, "slope": math.nan, "ratio_at_onset_zero_rate": math.nan,
-               "zero_rate_budget_shields": math.nan}
+               "zero_rate_budget_shields": math.nan, "zero_rate_budget_shields_at_moment_balance": math.nan}
         if rates.size:
             k = int(np.argmin(rates))
             row.update(smallest_rate=float(rates[k]), shields_at_smallest_rate=float(theta[k]))
@@ -501,6 +503,10 @@ def ramp_frame(summary: pd.DataFrame, swept: Sequence[str]) -> tuple[pd.DataFram
                        ratio_at_onset_zero_rate=float(np.linalg.lstsq(design, ratio, rcond=None)[0][0]))
             if np.isfinite(budget).all():
                 row["zero_rate_budget_shields"] = float(np.linalg.lstsq(design, budget, rcond=None)[0][0])
+            tipping = (group["budget_shields_at_moment_balance"].to_numpy(dtype=float)[keep]
+                       if "budget_shields_at_moment_balance" in group else np.full(rates.size, np.nan))
+            if np.isfinite(tipping).all():
+                row["zero_rate_budget_shields_at_moment_balance"] = float(np.linalg.lstsq(design, tipping, rcond=None)[0][0])
             if rates.size >= 3:
                 dof = rates.size - 2
                 sigma2 = float(np.sum((theta - design @ coefficients) ** 2)) / dof
