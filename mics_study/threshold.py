@@ -72,8 +72,9 @@ def moved(events: Mapping[str, Any], criterion: str, horizon: float | None,
     if criterion == HELD_MOMENT:
         margin = as_float((statistics or {}).get(HELD_MOMENT_STATISTIC))
         if not math.isfinite(margin):
-            raise ValueError(f"criterion {HELD_MOMENT}: the run reports no finite {HELD_MOMENT_STATISTIC} "
-                             "(only hold_release runs do)")
+            raise ValueError(f"criterion {HELD_MOMENT}: the run reports no finite {HELD_MOMENT_STATISTIC}: only "
+                             "hold_release runs of a version that records the held moment do (a case finished by an "
+                             "older version: delete its case directory, or use a fresh output directory)")
         return margin >= 0.0
     t_c1, t_c2 = as_float(events.get("t_C1")), as_float(events.get("t_C2"))
     limit = math.inf if horizon is None else horizon

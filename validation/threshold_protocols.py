@@ -2,11 +2,15 @@
 
     python validation/threshold_protocols.py > docs/validation/threshold_protocols.md     # runs what is not done yet
 
-Runs (through ``mics-study run``, which reuses finished cases) the main job ``studies/threshold.yaml`` and the
-protocol studies ``threshold_window`` (W-convergence), ``threshold_ramp`` (zero-rate extrapolation),
-``threshold_waves`` (critical amplitude per period) and ``shields_curve`` (a decade of D_gr), then prints their
-tables as markdown. Wall time on 2 cores from nothing: about an hour, most of it the Shields curve's least viscous
-fluid.
+Runs (through ``mics-study run``, which reuses finished cases) the main job ``studies/threshold.yaml`` (criterion
+held_moment) and the protocol studies ``threshold_window`` (the left-pocket threshold against W),
+``held_moment_release`` (long-window releases around the held root), ``threshold_convergence`` (the held-moment
+threshold at 6–16 cells per d), ``threshold_convergence_window10`` (the W = 10 window threshold at 6–16 cells per d),
+``threshold_ramp`` (zero-rate extrapolation), ``threshold_waves`` (critical amplitude per period) and
+``shields_curve`` (a decade of D_gr), then prints their tables as markdown. Wall time on 2 cores from nothing:
+about two hours, most of it the W = 10 grid study's 16-cell searches and the Shields curve's least viscous fluid.
+Cases finished by a version that did not record the held moment cannot serve the held_moment searches: run into
+fresh ``runs/`` directories after such an upgrade.
 """
 
 from __future__ import annotations
@@ -19,8 +23,8 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES = ("threshold", "threshold_window", "threshold_convergence", "threshold_ramp", "threshold_waves", "shields_curve",
-           "shields_curve_viscous")
+STUDIES = ("threshold", "threshold_window", "held_moment_release", "threshold_convergence", "threshold_convergence_window10",
+           "threshold_ramp", "threshold_waves", "shields_curve", "shields_curve_viscous")
 
 
 def run(study: str) -> Path:
@@ -47,11 +51,14 @@ def search_table(tables: Path, title: str) -> None:
         return
     shields = frame["critical_shields_estimate"].notna().any()
     if shields:
-        print("| group | D_gr | status | runs | r_c bracket | θ_c bracket | rel. width | Soulsby–Whitehouse | static pivot |")
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("| group | D_gr | criterion | status | runs | r_c bracket | θ_c bracket | θ_c interpolated | rel. width | "
+              "Soulsby–Whitehouse | static pivot |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
         for _, row in frame.iterrows():
-            print(f"| {group(row['group'])} | {row['grain_size']:.3g} | {row['status']} | {row['runs']} | "
+            interpolated = row.get("critical_shields_interpolated", float("nan"))
+            print(f"| {group(row['group'])} | {row['grain_size']:.3g} | {row['criterion']} | {row['status']} | {row['runs']} | "
                   f"[{row['lower']:.5g}, {row['upper']:.5g}] | [{row['critical_shields_lower']:.4g}, {row['critical_shields_upper']:.4g}] | "
+                  f"{'—' if interpolated != interpolated else f'{interpolated:.4g}'} | "
                   f"{100 * row['relative_width']:.2g} % | {row['soulsby_whitehouse']:.3g} | {row['static_pivot_shields']:.3g} |")
     else:
         print(f"| group | status | runs | {frame['parameter'].iloc[0]} bracket | rel. width |")
@@ -75,23 +82,40 @@ def convergence_table(tables: Path) -> None:
               f"= ± {row['uncertainty_fine']:.3g}; the finest bracket is {row['bracket_width_fine']:.3g} wide.\n")
 
 
+def release_table(tables: Path) -> None:
+    print("### Released grains around the held-moment root, W = 150 √(d/g) (studies/held_moment_release.yaml)\n")
+    summary = read(tables, "summary")
+    if summary is None:
+        print("(no table)\n")
+        return
+    print("| r | status | held D_m | t_C1 [√(d/g)] | t_C2 [√(d/g)] |")
+    print("|---|---|---|---|---|")
+    for _, row in summary.sort_values("pressure_drop_ratio").iterrows():
+        print(f"| {row['pressure_drop_ratio']:g} | {row['status']} | {row['hold_rolling_criterion_with_torque']:+.4f} | "
+              f"{row['t_C1_normalised']:.4g} | {row['t_C2_normalised']:.4g} |")
+    print()
+
+
 def ramp_table(tables: Path) -> None:
     print("### Ramp: θ at onset against the ramp rate (studies/threshold_ramp.yaml)\n")
     summary = read(tables, "summary")
     if summary is None:
         print("(no table)\n")
         return
-    print("| ramp rate [1/√(d/g)] | status | t_C1 [√(d/g)] | t_C2 [√(d/g)] | r at onset | quasi-steady θ at onset | momentum-budget θ at onset |")
-    print("|---|---|---|---|---|---|---|")
+    print("| ramp rate [1/√(d/g)] | status | t_D_torque [√(d/g)] | t_C1 [√(d/g)] | t_C2 [√(d/g)] | r at onset | "
+          "quasi-steady θ at onset | momentum-budget θ at onset | momentum-budget θ at t_D_torque |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for _, row in summary.sort_values("forcing.ramp_rate").iterrows():
-        print(f"| {row['forcing.ramp_rate']:g} | {row['status']} | {row['t_C1_normalised']:.4g} | {row['t_C2_normalised']:.4g} | "
-              f"{row['ratio_at_onset']:.4g} | {row['quasi_steady_shields_at_onset']:.4g} | {row['onset_shields']:.4g} |")
+        print(f"| {row['forcing.ramp_rate']:g} | {row['status']} | {row['t_D_torque_normalised']:.4g} | {row['t_C1_normalised']:.4g} | "
+              f"{row['t_C2_normalised']:.4g} | {row['ratio_at_onset']:.4g} | {row['quasi_steady_shields_at_onset']:.4g} | "
+              f"{row['onset_shields']:.4g} | {row.get('budget_shields_at_moment_balance', float('nan')):.4g} |")
     ramp = read(tables, "ramp")
     if ramp is not None and len(ramp):
         row = ramp.iloc[0]
         print(f"\nLeast-squares line over {row['rates']} rates: θ at zero rate {row['zero_rate_shields']:.4g} "
               f"± {row['zero_rate_shields_standard_error']:.2g} (standard error), slope {row['slope']:.4g} √(d/g); "
-              f"r at zero rate {row['ratio_at_onset_zero_rate']:.4g}.\n")
+              f"r at zero rate {row['ratio_at_onset_zero_rate']:.4g}; momentum-budget θ at onset at zero rate "
+              f"{row['zero_rate_budget_shields']:.4g}, at t_D_torque {row.get('zero_rate_budget_shields_at_moment_balance', float('nan')):.4g}.\n")
 
 
 def shields_figure(path: Path) -> None:
@@ -109,20 +133,24 @@ def shields_figure(path: Path) -> None:
     grid = np.logspace(-0.3, 1.3, 200)
     axis.loglog(grid, shields_critical(grid), "k-", label="Soulsby & Whitehouse (1997)")
     axis.loglog(grid, static_pivot_shields(grid), "k--", lw=0.9, label="static pivot, steady laminar profile")
-    for study, marker, label in (("shields_curve", "o", "hold_release, W = 10 √(d/g)"),
-                                 ("shields_curve_viscous", "o", None), ("threshold", "s", "main job (W = 10)")):
+    for study, marker, label in (("shields_curve", "o", "hold_release, held moment"),
+                                 ("shields_curve_viscous", "o", None), ("threshold", "s", "main job (held moment)")):
         frame = read(ROOT / "runs" / study / "tables", "threshold_search")
         if frame is None:
             continue
         done = frame[frame["status"] == "converged"]
         middle = done["critical_shields_estimate"].to_numpy(float)
-        half = 0.5 * (done["critical_shields_upper"] - done["critical_shields_lower"]).to_numpy(float)
-        axis.errorbar(done["grain_size"], middle, yerr=half, fmt=marker, color="C3" if study != "threshold" else "C0",
+        if "critical_shields_interpolated" in done:
+            interpolated = done["critical_shields_interpolated"].to_numpy(float)
+            middle = np.where(np.isfinite(interpolated), interpolated, middle)
+        error = [middle - done["critical_shields_lower"].to_numpy(float), done["critical_shields_upper"].to_numpy(float) - middle]
+        axis.errorbar(done["grain_size"], middle, yerr=error, fmt=marker, color="C3" if study != "threshold" else "C0",
                       mfc="none" if study == "threshold" else "C3", capsize=3, label=label)
-    window = read(ROOT / "runs" / "threshold_window" / "tables", "threshold_window_convergence")
-    if window is not None and len(window) and np.isfinite(window["extrapolated"].iloc[0]):
-        axis.errorbar([2.4497], [window["extrapolated"].iloc[0]], yerr=[window["uncertainty_fine"].iloc[0]], fmt="*", ms=10,
-                      color="C2", capsize=3, label="W → ∞ (Richardson in W, GCI band)")
+    window = read(ROOT / "runs" / "threshold_window" / "tables", "threshold_search")
+    if window is not None and len(window):
+        done = window[window["status"] == "converged"]
+        axis.plot(done["grain_size"], done["critical_shields_estimate"], "x", color="C2",
+                  label="leaves its pocket within W = 10, 20, 40 √(d/g)")
     axis.set_xlabel("dimensionless grain size D_gr [1]")
     axis.set_ylabel("critical Shields number θ_c [1]")
     axis.set_title("2-D disc pocket, d = 1 cm, s = 2.5, 8 cells per d")
@@ -133,20 +161,24 @@ def shields_figure(path: Path) -> None:
 
 
 def main() -> int:
-    titles = {"threshold": "Main job: hold_release θ_c of two grains, W = 10 √(d/g) (studies/threshold.yaml)",
-              "threshold_window": "θ_c against the release window W, D_gr = 2.45 (studies/threshold_window.yaml)",
-              "threshold_convergence": "θ_c at 6, 8, 12, 16 cells per d, D_gr = 2.45, W = 10 √(d/g) (studies/threshold_convergence.yaml)",
+    titles = {"threshold": "Main job: hold_release held-moment θ_c of two grains (studies/threshold.yaml)",
+              "threshold_window": "Leaving the pocket within the release window W, D_gr = 2.45 (studies/threshold_window.yaml)",
+              "threshold_convergence": "Held-moment θ_c at 6, 8, 12, 16 cells per d, D_gr = 2.45 (studies/threshold_convergence.yaml)",
+              "threshold_convergence_window10": "Leaving within W = 10 √(d/g) at 6, 8, 12, 16 cells per d, D_gr = 2.45 "
+                                                "(studies/threshold_convergence_window10.yaml)",
               "threshold_waves": "Critical wave amplitude a per period T, mean r = 0.03, horizon 60 √(d/g) (studies/threshold_waves.yaml)",
-              "shields_curve": "The Shields curve: hold_release θ_c over a decade of D_gr, W = 10 √(d/g) (studies/shields_curve.yaml)",
-              "shields_curve_viscous": "Its most viscous grain, searched between r = 0.4 and 1.2 (studies/shields_curve_viscous.yaml)"}
+              "shields_curve": "The Shields curve: held-moment θ_c over a decade of D_gr (studies/shields_curve.yaml)",
+              "shields_curve_viscous": "Its most viscous grain, searched between r = 0.1 and 1.2 (studies/shields_curve_viscous.yaml)"}
     print("<!-- generated by validation/threshold_protocols.py -->\n")
     for study in STUDIES:
         tables = run(study)
         if study == "threshold_ramp":
             ramp_table(tables)
+        elif study == "held_moment_release":
+            release_table(tables)
         else:
             search_table(tables, titles[study])
-        if study == "threshold_convergence":
+        if study.startswith("threshold_convergence"):
             convergence_table(tables)
     shields_figure(ROOT / "docs" / "validation" / "shields_curve.png")
     print("Figure: `docs/validation/shields_curve.png`.\n")
