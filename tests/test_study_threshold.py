@@ -181,12 +181,17 @@ def test_held_moment_search_brackets_the_root_of_the_held_moment_and_interpolate
     assert "D_m = 0 interpolated at" in result.output
 
 
-def test_held_moment_criterion_needs_hold_release(tmp_path):
+@pytest.mark.parametrize("template, old, new, message", [
+    (SEARCH, "horizon: 0.1}", "horizon: 0.1, criterion: held_moment}",
+     "search.criterion: criterion 'held_moment' judges the held grain"),
+    (HOLD_SEARCH, "relative_tolerance: 0.02}", "relative_tolerance: 0.02, method: interpolation}",
+     "search.method: method 'interpolation' interpolates the held moment"),
+], ids=["held_moment_needs_hold_release", "interpolation_needs_held_moment"])
+def test_held_moment_options_are_refused_where_they_mean_nothing(tmp_path, template, old, new, message):
     spec = tmp_path / "search.yaml"
-    spec.write_text(textwrap.dedent(SEARCH.format(directory=tmp_path / "run")).replace(
-        "horizon: 0.1}", "horizon: 0.1, criterion: held_moment}"))
+    spec.write_text(textwrap.dedent(template.format(directory=tmp_path / "run")).replace(old, new))
     result = cli.invoke(app, ["validate", str(spec)])
-    assert result.exit_code == 2 and "search.criterion: criterion 'held_moment' judges the held grain" in result.output
+    assert result.exit_code == 2 and message in result.output
 
 
 @pytest.mark.parametrize("tolerance", ["relative_tolerance: 0.02", "tolerance: 0.004"])
@@ -207,14 +212,6 @@ def test_interpolation_closes_the_bracket_in_one_round_after_the_ends_for_a_line
         allowed = 0.02 * group["upper"] if "relative" in tolerance else 0.004
         assert group["upper"] - group["lower"] == pytest.approx(0.8 * allowed, rel=0.03)
         assert group["interpolated"] == pytest.approx(root, rel=1e-9)
-
-
-def test_interpolation_needs_the_held_moment_criterion(tmp_path):
-    spec = tmp_path / "search.yaml"
-    spec.write_text(textwrap.dedent(HOLD_SEARCH.format(directory=tmp_path / "run")).replace(
-        "relative_tolerance: 0.02}", "relative_tolerance: 0.02, method: interpolation}"))
-    result = cli.invoke(app, ["validate", str(spec)])
-    assert result.exit_code == 2 and "search.method: method 'interpolation' interpolates the held moment" in result.output
 
 
 def test_a_larger_value_that_stays_while_a_smaller_one_moves_is_reported_not_bracketed():
