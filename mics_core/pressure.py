@@ -51,7 +51,9 @@ import numpy as np
 from .boundary import BoundaryConditions, BoundaryKind, InletProfile
 from .grid import GHOST, Grid
 from .kernels import pressure_kernels as pk
-from .linear.direct import DirectPoissonSolver
+from .kernels import linear_kernels as lk
+from .kernels.linear_kernels import build_fine_stencil
+from .linear.direct import DirectPoissonSolver, SymmetricFactorization
 from .linear.hierarchy import side_codes
 from .linear.poisson import PoissonSolver
 from .parameters import FaceInterpolation, Preconditioner, PressureSettings
@@ -360,3 +362,118 @@ def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.nda
             h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi,
             ws.divergence, False)
     return PressureReport(int(solves) + int(outer), int(inner), float(max_divergence), bool(max_divergence < tolerance))
+
+
+class RecycledFactorization:
+    """An LDLᵀ factorisation of a recent pressure operator, kept from projection to projection as the preconditioner
+    of :func:`project_recycled` (docs/method.md §4.3, "recycled factorisation").
+
+    Parameters
+    ----------
+    workspace : PressureWorkspace
+        The projection's workspace; its finest-level stencil is (re)built from each new β and factored from there.
+    refactor_iterations : int
+        Refactor (at the next projection) once a solve needed more Bi-CGSTAB iterations than this; with the
+        factors of the current operator every solve takes one.
+    refactor_change : float
+        Refactor when a new operator arrives whose diagonal differs from the factored one's by more than this
+        fraction in some cell (a face of a body's edge leaving the β̃ floor changes it by orders of magnitude).
+
+    Attributes
+    ----------
+    factors : SymmetricFactorization or None — ordering, pattern and the last numeric factors (None until the first
+        projection; built again when its gauge cell is covered).
+    stale : bool — factor again before the next solve.
+    factorizations : int — numeric factorisations so far (a diagnostic).
+    """
+
+    def __init__(self, workspace: PressureWorkspace, refactor_iterations: int = 2, refactor_change: float = 0.5) -> None:
+        self.workspace = workspace
+        self.refactor_iterations = int(refactor_iterations)
+        self.refactor_change = float(refactor_change)
+        self.reference_diagonal = np.zeros(workspace.grid.cells)  # the factored operator's diagonal
+        self.factors: SymmetricFactorization | None = None
+        self.stale = True
+        self.current = False
+        self.factorizations = 0
+        self.factor_work = np.zeros((2, workspace.grid.cells))
+
+    def refactor(self, beta: np.ndarray) -> bool:
+        """Write the finest-level stencil of ``beta`` into the workspace and factor it; False if that failed (a
+        non-positive pivot: the operator is not the pressure operator of a connected domain)."""
+        s = self.workspace.solver
+        h = s.hierarchy
+        grid = self.workspace.grid
+        build_fine_stencil(beta, grid.nx, grid.ny, s.spacing, h.slot_kind, h.weight, h.boundary_weight, h.diagonal)
+        if self.factors is None or not self.factors.gauge_is_open(h):
+            self.factors = SymmetricFactorization(h, grid.cells)
+        self.factorizations += 1
+        done = self.factors.refactor(h)
+        self.reference_diagonal[...] = h.diagonal[:grid.cells]
+        self.stale = not done
+        self.current = done
+        return done
+
+
+def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
+                     boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
+                     factorization: RecycledFactorization, refresh_coefficients: bool = True) -> PressureReport:
+    """C-HSMAC as :func:`project`, each solve by Bi-CGSTAB on the current operator preconditioned by the LU of a
+    recent one (:class:`RecycledFactorization`) instead of the multigrid V-cycle.
+
+    Same criteria as :func:`project` (max|div û| < D₀; each solve to α^k ε_φ of the *current* operator ∇·(β∇φ)), so
+    the result is the current operator's solution to the same tolerance; the factors only set the iteration count.
+    The operator is factored afresh when the factorization is ``stale`` (none yet, or a solve of an earlier projection
+    needed more than ``refactor_iterations`` Bi-CGSTAB iterations); if the projection does not converge with older
+    factors, they are refactored from this ``beta`` and C-HSMAC continues from where it stopped.
+
+    Parameters
+    ----------
+    face_velocity, pressure, beta, grid, boundaries, time_step, settings
+        As :func:`project`.
+    factorization : RecycledFactorization
+        Its workspace's finest-level stencil must be that of ``beta`` when ``refresh_coefficients`` is False.
+    refresh_coefficients : bool
+        Rebuild the finest-level stencil from ``beta`` (default); False: the last projection used this ``beta``.
+
+    Returns
+    -------
+    PressureReport
+        As :func:`project`'s (outer and inner iterations summed over a continuation).
+    """
+    f = factorization
+    ws = f.workspace
+    s = ws.solver
+    h = s.hierarchy
+    outer_total = inner_total = 0
+    max_outer = int(settings.max_outer_iterations)
+    if refresh_coefficients and f.factors is not None:
+        f.current = False  # a new operator: the factors are of an earlier one
+        build_fine_stencil(beta, grid.nx, grid.ny, s.spacing, h.slot_kind, h.weight, h.boundary_weight, h.diagonal)
+        refresh_coefficients = False
+        if lk.max_relative_change(h.diagonal, f.reference_diagonal, grid.cells) > f.refactor_change:
+            f.stale = True
+    while True:
+        fresh = f.factors is None or (f.stale and not f.current)
+        if fresh:
+            refresh_coefficients = False
+            if not f.refactor(beta):  # not factorable: the multigrid C-HSMAC of project() for this projection
+                report = project(face_velocity, pressure, beta, grid, boundaries, time_step, settings, ws)
+                return PressureReport(outer_total + report.outer_iterations, inner_total + report.inner_iterations,
+                                      report.max_divergence, report.converged)
+        d = f.factors
+        outer, inner, max_divergence, most = pk.chsmac_factored(
+            face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
+            float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
+            max_outer - outer_total, int(settings.max_inner_iterations), h.singular, h.slot_kind, h.neighbour,
+            h.weight, h.boundary_weight, h.diagonal, d.gauge, *d.factors, f.factor_work, s.work, s.rhs, ws.phi,
+            ws.divergence, bool(refresh_coefficients))
+        outer_total += int(outer)
+        inner_total += int(inner)
+        if most > f.refactor_iterations and not f.current:
+            f.stale = True
+        converged = max_divergence < settings.divergence_tolerance
+        if converged or f.current or outer_total >= max_outer:
+            break
+        f.stale = True  # not converged with old factors: refactor from this β and continue
+    return PressureReport(outer_total, inner_total, float(max_divergence), bool(converged))

@@ -111,6 +111,23 @@ class HeldPressureSolve(Enum):
     ITERATIVE = "iterative"
 
 
+class MobilePressureSolve(Enum):
+    """How the general constrained step (any particle mobile) solves its pressure equation (docs/method.md §4.3, §8b).
+
+    The operator ∇·(β̃∇φ) changes with the particles' positions, i.e. by little from one step to the next while a grain
+    rests or moves slowly, and not at all between the body-velocity iterations of one step.
+
+    RECYCLED_LU (default): C-HSMAC whose Bi-CGSTAB solves of the *current* operator are preconditioned by a sparse LU
+        of a recent one (:class:`~mics_core.pressure.RecycledFactorization`, :func:`~mics_core.pressure.project_recycled`),
+        refactored when a solve needs more than ``CouplingSettings.refactor_iterations`` iterations. Same criteria
+        (max|div û| < D₀, each solve to α^k ε_φ), so the answer is the current operator's to the same tolerance.
+    ITERATIVE: C-HSMAC with the multigrid-preconditioned Bi-CGSTAB (:func:`~mics_core.pressure.project`).
+    """
+
+    RECYCLED_LU = "recycled_lu"
+    ITERATIVE = "iterative"
+
+
 class WallShearModel(Enum):
     """How the no-slip wall shear on the fluid next to a body is modelled in the constrained coupling
     (docs/method.md §8b, step 1); both are added on top of the viscous stencil of the mixture velocity and moved
@@ -150,7 +167,12 @@ class CouplingSettings:
     wall_shear : the wall-shear model (:class:`WallShearModel`, default CELL).
     added_mass_coefficient : C_a of the relaxation weight w = m/(m + C_a ρ_f V) [1].
     held_pressure_solve : the pressure solve of the held-particle fast path (:class:`HeldPressureSolve`, default
-        DIRECT); the general step always iterates.
+        DIRECT).
+    mobile_pressure_solve : the pressure solve of the general step (:class:`MobilePressureSolve`, default
+        RECYCLED_LU).
+    refactor_iterations : RECYCLED_LU refactors once a solve took more Bi-CGSTAB iterations than this [1].
+    refactor_change : RECYCLED_LU refactors when the operator's diagonal changed by more than this fraction in a cell
+        since the last factorisation [1].
     """
 
     max_iterations: int = 30
@@ -162,6 +184,9 @@ class CouplingSettings:
     added_mass_coefficient: float = 1.0
     held_pressure_solve: HeldPressureSolve = HeldPressureSolve.DIRECT
     wall_shear: WallShearModel = WallShearModel.CELL
+    mobile_pressure_solve: MobilePressureSolve = MobilePressureSolve.RECYCLED_LU
+    refactor_iterations: int = 2
+    refactor_change: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -242,6 +267,7 @@ class ConstraintWorkspace:
         self.body_change = np.zeros((nx, ny))
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
+        self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
 
     def forget_swept_exchange(self) -> None:
         """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
@@ -705,6 +731,14 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     state.face_velocity[...] = faces + dt * fws.face_pressure_acceleration
     ws.face_start[...] = faces  # interp(u*) of the current trial, to shift the faces when U changes
     pressure_workspace = fws.pressure_workspace(settings.pressure.preconditioner)
+    factorization = None
+    if coupling.mobile_pressure_solve is MobilePressureSolve.RECYCLED_LU:
+        factorization = ws.factorization
+        if (factorization is None or factorization.workspace is not pressure_workspace
+                or factorization.refactor_iterations != coupling.refactor_iterations
+                or factorization.refactor_change != coupling.refactor_change):
+            factorization = ws.factorization = _pressure.RecycledFactorization(
+                pressure_workspace, coupling.refactor_iterations, coupling.refactor_change)
 
     ws.broyden.start_step()
     outer_total = inner_total = 0
@@ -716,8 +750,13 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         timer.lap("constraint_setup")
     while True:
         iterations += 1
-        pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
-                               settings.pressure, pressure_workspace)
+        # β̃ is the same in every iteration of the step: its operator is built by the first projection only
+        if factorization is not None:
+            pr = _pressure.project_recycled(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
+                                            settings.pressure, factorization, refresh_coefficients=iterations == 1)
+        else:
+            pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
+                                   settings.pressure, pressure_workspace, refresh_coefficients=iterations == 1)
         if timer is not None:
             timer.lap("pressure")
         outer_total += pr.outer_iterations

@@ -539,3 +539,273 @@ def triangular_solve(lower_start, lower_index, lower_value, upper_start, upper_i
         work[i] = acc * inverse_diagonal[i]
     for i in range(n):
         out[i] = work[column_permutation[i]]
+
+
+# -- LDLᵀ factorisation with a fixed pattern (Davis 2005, "LDL") ---------------------------------------------
+@njit(cache=True)
+def ldl_symbolic(n, column_start, row_index, parent, column_count, flag):
+    """Elimination tree and column counts of L for the symmetric pattern (CSC, both triangles or the upper one).
+
+    Davis (2005), *Algorithm 849: A concise sparse Cholesky factorization package* (``ldl_symbolic``): for every
+    column k the entries A_ik, i < k, are followed up the tree to k. ``parent`` (n,) receives the tree (−1 at a
+    root), ``column_count`` (n,) the number of sub-diagonal entries of each column of L; ``flag`` (n,) scratch.
+
+    Returns
+    -------
+    entries : int — nnz of the strictly lower part of L
+    """
+    for k in range(n):
+        parent[k] = -1
+        flag[k] = k
+        column_count[k] = 0
+        for p in range(column_start[k], column_start[k + 1]):
+            i = row_index[p]
+            if i < k:
+                while flag[i] != k:
+                    if parent[i] == -1:
+                        parent[i] = k
+                    column_count[i] += 1
+                    flag[i] = k
+                    i = parent[i]
+    entries = 0
+    for k in range(n):
+        entries += column_count[k]
+    return entries
+
+
+@njit(cache=True)
+def ldl_numeric(n, column_start, row_index, value, lower_start, parent, column_count, lower_index, lower_value,
+                diagonal_out, y, pattern, flag):
+    """Numeric A = L D Lᵀ (L unit lower, CSC) of a symmetric matrix with the pattern of :func:`ldl_symbolic`.
+
+    Davis (2005) ``ldl_numeric`` (up-looking, row k of L by a sparse triangular solve along the elimination tree
+    ``parent``); reads the entries A_ik, i ≤ k, of each CSC column k (``value``). No pivoting: A must be symmetric
+    positive definite (the gauge-fixed pressure operator is). ``lower_start`` (n+1,) from the column counts;
+    ``lower_index``, ``lower_value`` receive L's strictly lower part, ``diagonal_out`` D; ``column_count`` is
+    rewritten; ``y``, ``pattern``, ``flag`` (n,) scratch.
+
+    Returns
+    -------
+    n when every pivot D_k > 0, else the first column k with D_k ≤ 0.
+    """
+    for k in range(n):
+        y[k] = 0.0
+        top = n
+        flag[k] = k
+        column_count[k] = 0
+        for p in range(column_start[k], column_start[k + 1]):
+            i = row_index[p]
+            if i <= k:
+                y[i] += value[p]
+                length = 0
+                while flag[i] != k:
+                    pattern[length] = i
+                    length += 1
+                    flag[i] = k
+                    i = parent[i]
+                while length > 0:
+                    top -= 1
+                    length -= 1
+                    pattern[top] = pattern[length]
+        d = y[k]
+        y[k] = 0.0
+        for t in range(top, n):
+            i = pattern[t]
+            yi = y[i]
+            y[i] = 0.0
+            end = lower_start[i] + column_count[i]
+            for p in range(lower_start[i], end):
+                y[lower_index[p]] -= lower_value[p] * yi
+            l_ki = yi / diagonal_out[i]
+            d -= l_ki * yi
+            lower_index[end] = k
+            lower_value[end] = l_ki
+            column_count[i] += 1
+        diagonal_out[k] = d
+        if not d > 0.0:
+            return k
+    return n
+
+
+@njit(cache=True)
+def ldl_assemble(diagonal, weight, n, diagonal_entry, weight_entry, value):
+    """Values of the permuted, gauge-fixed operator B = P M Pᵀ in its fixed CSC pattern.
+
+    ``value[diagonal_entry[c]] += diag_c`` and ``value[weight_entry[k, c]] −= W[k, c]`` (−1: an entry dropped by the
+    gauge or a slot that is not coupled), i.e. (M φ)_c = diag_c φ_c − Σ_k W[k, c] φ_{nb[k, c]} of the kernels'
+    finite-volume form, repeated neighbours summed.
+    """
+    for p in range(value.shape[0]):
+        value[p] = 0.0
+    for c in range(n):
+        value[diagonal_entry[c]] += diagonal[c]
+        for k in range(4):
+            e = weight_entry[k, c]
+            if e >= 0:
+                value[e] -= weight[k, c]
+
+
+@njit(cache=True)
+def max_relative_change(current, reference, n):
+    """max_c |current_c − reference_c| / |reference_c| over the first n entries (∞ where a reference entry is 0 and
+    the current one is not)."""
+    m = 0.0
+    for c in range(n):
+        d = abs(current[c] - reference[c])
+        if d > 0.0:
+            r = abs(reference[c])
+            if r == 0.0:
+                return np.inf
+            if d > m * r:
+                m = d / r
+    return m
+
+
+@njit(cache=True)
+def ldl_solve(permutation, lower_start, lower_index, lower_value, diagonal, rhs, work, out):
+    """x with M x = rhs from B = P M Pᵀ = L D Lᵀ: b̃_{perm[i]} = rhs_i, L D Lᵀ x̃ = b̃, x_i = x̃_{perm[i]}."""
+    n = rhs.shape[0]
+    for i in range(n):
+        work[permutation[i]] = rhs[i]
+    for j in range(n):
+        xj = work[j]
+        for p in range(lower_start[j], lower_start[j + 1]):
+            work[lower_index[p]] -= lower_value[p] * xj
+    for j in range(n):
+        work[j] /= diagonal[j]
+    for j in range(n - 1, -1, -1):
+        acc = work[j]
+        for p in range(lower_start[j], lower_start[j + 1]):
+            acc -= lower_value[p] * work[lower_index[p]]
+        work[j] = acc
+    for i in range(n):
+        out[i] = work[permutation[i]]
+
+
+# -- Bi-CGSTAB preconditioned by an LU factorisation of a nearby operator ------------------------
+@njit(cache=True)
+def factored_precondition(r, z, singular, gauge, permutation, lower_start, lower_index, lower_value, ldl_diagonal,
+                          factor_work):
+    """z = K⁻¹ r, K = Pᵀ L D Lᵀ P the factors of an operator K ≈ M (:func:`ldl_solve`), ``r`` unchanged.
+
+    When ``singular`` the factored K is gauge-fixed (row and column ``gauge`` replaced by the diagonal, that equation
+    dropped, :class:`mics_core.linear.direct.SymmetricFactorization`): the ``gauge`` entry of a copy of ``r`` is zeroed
+    before the solve. ``factor_work`` is (2, N) scratch.
+    """
+    n = r.shape[0]
+    copy = factor_work[0]
+    for c in range(n):
+        copy[c] = r[c]
+    if singular:
+        copy[gauge] = 0.0
+    ldl_solve(permutation, lower_start, lower_index, lower_value, ldl_diagonal, copy, factor_work[1], z)
+
+
+@njit(cache=True)
+def bicgstab_factored(rhs, x, tolerance, max_iterations, n0, n1, neighbour, weight, diagonal, singular, gauge,
+                      permutation, lower_start, lower_index, lower_value, ldl_diagonal, factor_work, work):
+    """:func:`bicgstab` for M x = rhs (the current finest-level operator, ``neighbour``/``weight``/``diagonal``) with
+    the right preconditioner K⁻¹ of :func:`factored_precondition` — the LDLᵀ factors of an operator K close to M (the
+    one of a recent step) — instead of a V-cycle.
+
+    Same iteration, same stopping rule ‖r‖₂ ≤ ``tolerance`` · ‖rhs‖₂ on the recurrence residual of M (not of K), same
+    breakdown handling; x is the solution of the current M to that tolerance whatever K is, K only sets how many
+    iterations it takes (with K = M the first half-iteration is exact: one factor solve and one operator
+    application). ``work`` is (8, N) as for :func:`bicgstab`, ``factor_work`` (2, N).
+
+    Returns
+    -------
+    iterations : int — started iterations (1 when the first half-iteration met the tolerance)
+    relative_residual : float — the recurrence residual over ‖rhs‖₂
+    """
+    n = n0 * n1
+    r = work[_R]
+    rhat = work[_RHAT]
+    p = work[_P]
+    v = work[_V]
+    s = work[_S]
+    t = work[_T]
+    y = work[_Y]
+    z = work[_Z]
+    norm_b = np.sqrt(_dot(rhs, rhs, n))
+    if norm_b == 0.0:
+        for c in range(n):
+            x[c] = 0.0
+        return 0, 0.0
+    if _is_zero(x, n):
+        for c in range(n):
+            r[c] = rhs[c]
+    else:
+        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
+    norm_r = np.sqrt(_dot(r, r, n))
+    if norm_r <= tolerance * norm_b:
+        return 0, norm_r / norm_b
+    rho = 0.0
+    for c in range(n):
+        rhat[c] = r[c]
+        p[c] = 0.0
+        v[c] = 0.0
+        rho += rhat[c] * r[c]
+    rho_old = 1.0
+    alpha = 1.0
+    omega = 1.0
+    iterations = 0
+    while iterations < max_iterations:
+        iterations += 1
+        if rho == 0.0:  # breakdown: restart from the current residual
+            for c in range(n):
+                rhat[c] = r[c]
+                p[c] = 0.0
+                v[c] = 0.0
+            rho = _dot(rhat, r, n)
+            rho_old, alpha, omega = 1.0, 1.0, 1.0
+            if rho == 0.0:
+                break
+        beta_ = (rho / rho_old) * (alpha / omega)
+        for c in range(n):
+            p[c] = r[c] + beta_ * (p[c] - omega * v[c])
+        factored_precondition(p, y, singular, gauge, permutation, lower_start, lower_index, lower_value,
+                              ldl_diagonal, factor_work)
+        apply_operator(y, v, 0, n0, n1, neighbour, weight, diagonal)
+        denominator = _dot(rhat, v, n)
+        if denominator == 0.0:
+            break
+        alpha = rho / denominator
+        ss = 0.0
+        for c in range(n):
+            x[c] += alpha * y[c]
+            sc = r[c] - alpha * v[c]
+            s[c] = sc
+            ss += sc * sc
+        norm_s = np.sqrt(ss)
+        if norm_s <= tolerance * norm_b:
+            for c in range(n):
+                r[c] = s[c]
+            norm_r = norm_s
+            break
+        factored_precondition(s, z, singular, gauge, permutation, lower_start, lower_index, lower_value,
+                              ldl_diagonal, factor_work)
+        apply_operator(z, t, 0, n0, n1, neighbour, weight, diagonal)
+        tt = 0.0
+        ts = 0.0
+        for c in range(n):
+            tt += t[c] * t[c]
+            ts += t[c] * s[c]
+        if tt == 0.0:
+            break
+        omega = ts / tt
+        rr = 0.0
+        rho_old = rho
+        rho = 0.0
+        for c in range(n):
+            x[c] += omega * z[c]
+            rc = s[c] - omega * t[c]
+            r[c] = rc
+            rr += rc * rc
+            rho += rhat[c] * rc
+        norm_r = np.sqrt(rr)
+        if norm_r <= tolerance * norm_b:
+            break
+        if omega == 0.0:
+            break
+    return iterations, norm_r / norm_b

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .linear_kernels import bicgstab, remove_mean, triangular_solve, update_coefficients
+from .linear_kernels import (bicgstab, bicgstab_factored, build_fine_stencil, remove_mean, triangular_solve,
+                             update_coefficients)
 
 PERIODIC, FIXED, OUTFLOW = 0, 1, 2
 
@@ -302,6 +303,55 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
         tolerance *= tightening
     fill_pressure_ghosts(pressure, g, nx, ny, codes)
     return outer, inner, max_div
+
+
+@njit(cache=True)
+def chsmac_factored(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
+                    solver_tolerance, tightening, max_outer, max_inner, singular, slot_kind, neighbour, weight,
+                    boundary_weight, diagonal, gauge, permutation, lower_start, lower_index, lower_value, ldl_diagonal,
+                    factor_work, work, rhs, phi, div, refresh):
+    """:func:`chsmac` with every solve by :func:`~mics_core.kernels.linear_kernels.bicgstab_factored`: Bi-CGSTAB on
+    the current operator ∇·(β∇φ), right-preconditioned by the LDLᵀ factors of a nearby operator (docs/method.md §4.3).
+
+    The C-HSMAC iteration and its criteria are those of :func:`chsmac` — D^k = div û^k, stop when max|D^k| < D₀,
+    each solve to the relative residual α^k ε_φ of the *current* operator, p ← p + φ, û ← û − Δt β_f δφ/δx|_f —;
+    only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from ``beta`` first (the coarse
+    levels are not used and not touched).
+
+    Returns
+    -------
+    outer : int — solves performed
+    inner : int — Bi-CGSTAB iterations summed
+    max_divergence : float — max|div û| after the last update [1/s]
+    most : int — the largest Bi-CGSTAB iteration count of one solve (how far the factors are from the operator)
+    """
+    n = nx * ny
+    if refresh:
+        build_fine_stencil(beta, nx, ny, spacing, slot_kind, weight, boundary_weight, diagonal)
+    outer = 0
+    inner = 0
+    most = 0
+    tolerance = solver_tolerance
+    max_div = 0.0
+    while True:
+        max_div = projection_rhs(face_velocity, nx, ny, spacing, time_step, singular, div, rhs)
+        if max_div < divergence_tolerance or outer >= max_outer:
+            break
+        for c in range(n):
+            phi[c] = 0.0
+        iterations, _ = bicgstab_factored(rhs, phi, tolerance, max_inner, nx, ny, neighbour, weight, diagonal,
+                                          singular, gauge, permutation, lower_start, lower_index, lower_value,
+                                          ldl_diagonal, factor_work, work)
+        if singular:
+            remove_mean(phi, n)
+        apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, codes, time_step)
+        outer += 1
+        inner += iterations
+        if iterations > most:
+            most = iterations
+        tolerance *= tightening
+    fill_pressure_ghosts(pressure, g, nx, ny, codes)
+    return outer, inner, max_div, most
 
 
 @njit(cache=True)

@@ -109,3 +109,111 @@ class DirectPoissonSolver:
         if self.singular:
             lk.remove_mean(out, self.cells)
         return out
+
+
+class SymmetricFactorization:
+    """M = Pᵀ L D Lᵀ P of the finest-level operator with a fixed ordering and pattern, refactored from new weights.
+
+    For an operator whose *values* change from step to step (the constrained coupling's β̃ follows the particles) but
+    whose stencil does not: the ordering P and the pattern of L are computed once from the grid's structure, and
+    :meth:`refactor` only redoes the numeric factorisation (Davis 2005, "LDL": up-looking LDLᵀ along the elimination
+    tree, :func:`~mics_core.kernels.linear_kernels.ldl_numeric`; no pivoting, M being symmetric positive definite
+    once gauge-fixed). Measured at 48 × 40 cells: ≈ 0.3 ms per refactorisation against ≈ 5 ms for
+    :class:`DirectPoissonSolver` (SuperLU, plus the conversion of its factors).
+
+    P is SuperLU's minimum-degree ordering of Mᵀ + M computed on the structure (unit couplings), so it does not
+    depend on β. Singular case (no outflow side): as :class:`DirectPoissonSolver`, the row and column of one gauge
+    cell are replaced by its diagonal (φ_gauge = 0, that equation dropped; the caller removes the mean); the gauge
+    is the cell with the largest diagonal when the pattern is built, and :meth:`gauge_is_open` tells when it no
+    longer is an open cell (a new instance then picks another).
+
+    Parameters
+    ----------
+    hierarchy : Hierarchy
+        The iterative solver's hierarchy (level 0 is read: structure here, weights in :meth:`refactor`), with its
+        level-0 coefficients written.
+    cells : int
+        nx · ny.
+    """
+
+    def __init__(self, hierarchy: Hierarchy, cells: int) -> None:
+        n = cells
+        self.cells = n
+        self.singular = bool(hierarchy.singular)
+        neighbour = hierarchy.neighbour[:, :n]
+        coupled = hierarchy.slot_kind[:, :n] == 0
+        diagonal = hierarchy.diagonal[:n]
+        self.gauge = int(np.argmax(diagonal)) if self.singular else -1
+        # ordering from the structure: unit couplings, diagonal degree + 1 (symmetric positive definite)
+        own = np.broadcast_to(np.arange(n), (4, n))
+        links = coupled & (neighbour != own)
+        if self.singular:
+            links &= (own != self.gauge) & (neighbour != self.gauge)
+        rows, columns = own[links], neighbour[links]
+        structure = sparse.csc_matrix((np.full(rows.size, -1.0), (rows, columns)), shape=(n, n))
+        structure = structure + sparse.diags(np.asarray(-structure.sum(axis=1)).ravel() + 1.0)
+        structure = sparse.csc_matrix(structure)
+        permutation = sparse_linalg.splu(structure, permc_spec="MMD_AT_PLUS_A").perm_c.astype(np.int64)
+        self.permutation = permutation
+        # the upper-triangle pattern of B = P M Pᵀ (CSC) and where each diagonal and weight of M goes in it
+        new_row = permutation[own]
+        new_column = permutation[neighbour]
+        keep = coupled & (new_row <= new_column)
+        if self.singular:
+            keep &= ((own != self.gauge) & (neighbour != self.gauge)) | (neighbour == own)
+        key_weight = np.where(keep, new_column * n + new_row, -1)
+        key_diagonal = permutation * n + permutation
+        keys = np.unique(np.concatenate([key_diagonal, key_weight[keep]]))
+        self.column_start = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int64)
+        self.row_index = (keys % n).astype(np.int64)
+        self.diagonal_entry = np.searchsorted(keys, key_diagonal).astype(np.int64)
+        self.weight_entry = np.where(keep, np.searchsorted(keys, np.where(keep, key_weight, 0)), -1).astype(np.int64)
+        self.value = np.zeros(keys.size)
+        parent = np.zeros(n, dtype=np.int64)
+        count = np.zeros(n, dtype=np.int64)
+        flag = np.zeros(n, dtype=np.int64)
+        entries = lk.ldl_symbolic(n, self.column_start, self.row_index, parent, count, flag)
+        self.parent = parent
+        self.lower_start = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
+        self.lower_index = np.zeros(entries, dtype=np.int64)
+        self.lower_value = np.zeros(entries)
+        self.diagonal = np.zeros(n)
+        self._count = count
+        self._y = np.zeros(n)
+        self._pattern = np.zeros(n, dtype=np.int64)
+        self._flag = flag
+        self.work = np.zeros(n)
+
+    @property
+    def factors(self) -> tuple:
+        """(permutation, L start, index, value, D): the factor arguments of
+        :func:`~mics_core.kernels.linear_kernels.ldl_solve`."""
+        return self.permutation, self.lower_start, self.lower_index, self.lower_value, self.diagonal
+
+    def gauge_is_open(self, hierarchy: Hierarchy) -> bool:
+        """Whether the gauge cell's diagonal is still at least half the largest (always True when not singular)."""
+        if not self.singular:
+            return True
+        diagonal = hierarchy.diagonal[:self.cells]
+        return bool(diagonal[self.gauge] >= 0.5 * diagonal.max())
+
+    def refactor(self, hierarchy: Hierarchy) -> bool:
+        """Numeric LDLᵀ of the hierarchy's current level-0 operator; False if a pivot was not positive."""
+        lk.ldl_assemble(hierarchy.diagonal, hierarchy.weight, self.cells, self.diagonal_entry, self.weight_entry,
+                        self.value)
+        done = lk.ldl_numeric(self.cells, self.column_start, self.row_index, self.value, self.lower_start, self.parent,
+                              self._count, self.lower_index, self.lower_value, self.diagonal, self._y, self._pattern,
+                              self._flag)
+        return done == self.cells
+
+    def solve(self, rhs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """φ with M φ = rhs (zero mean when singular; ``rhs`` must then have zero mean), into ``out`` (cells,).
+
+        ``rhs`` is left unchanged except its gauge entry, which is set to 0 (the dropped equation).
+        """
+        if self.singular:
+            rhs[self.gauge] = 0.0
+        lk.ldl_solve(*self.factors, rhs, self.work, out)
+        if self.singular:
+            lk.remove_mean(out, self.cells)
+        return out
