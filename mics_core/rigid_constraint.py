@@ -268,6 +268,15 @@ class ConstraintWorkspace:
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
+        # per-step buffers of the general step
+        self.u_n = np.zeros((2, nx, ny))
+        self.viscous_force = np.zeros((2, nx, ny))
+        self.fluid_increment = np.zeros((2, nx, ny))
+        self.friction_density = np.zeros((2, nx, ny))
+        self.momentum_change = np.zeros((2, nx, ny))
+        self.acceleration = np.zeros((2, nx, ny))
+        self.old_fraction_cells = np.zeros((nx, ny))
+        self.zeros_cells = np.zeros((nx, ny))
 
     def forget_swept_exchange(self) -> None:
         """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
@@ -674,26 +683,31 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     # A, V of the mixture velocity (predict() also fills the mixture β and faces, which we replace)
     predict(state, grid, boundaries, fluid, settings, fws, timer)
     interior = (slice(None), slice(g, g + nx), slice(g, g + ny))
-    u_n = state.velocity[interior].copy()
-    mixture_density = grid.interior(state.density)
-    viscous_force = fws.viscous * mixture_density  # ∇·τ [N/m³]
-    fluid_increment = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
+    u_n = ws.u_n
+    viscous_force = ws.viscous_force  # ∇·τ [N/m³]
+    fluid_increment = ws.fluid_increment
+    friction_density = ws.friction_density
     # wall shear on the fluid part of partially covered cells (module docstring, step 1)
     continuous = None
     if coupling.wall_shear is WallShearModel.CONTINUOUS:
+        u_n[...] = state.velocity[interior]
+        np.multiply(fws.viscous, grid.interior(state.density), out=viscous_force)
+        fluid_increment[...] = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
         continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
                                          coupling.wall_friction)
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
-        friction_density = np.zeros_like(fluid_increment)
-    else:
+        friction_density.fill(0.0)
+    else:  # the cell model, fused (:func:`~mics_core.kernels.constraint_kernels.mobile_predictor_parts`)
         _single_body_wall_length(coverage, particles, boundaries, ws.wall_length)
-        friction_increment = _wall_friction_increment(u_n, ws.rigid[interior], fraction, ws.wall_length,
-                                                      fluid.kinematic_viscosity, grid.cell_volume, dt,
-                                                      coupling.wall_friction)
-        fluid_increment += friction_increment
-        with np.errstate(divide="ignore", invalid="ignore"):
-            friction_density = np.where(fraction > 0.0, rho_f * friction_increment
-                                        / (dt * np.where(fraction > 0.0, fraction, 1.0)), 0.0)
+        if coupling.wall_friction > 0.0:
+            factor, inside, _ = _wall_friction_factor(fraction, ws.wall_length, fluid.kinematic_viscosity,
+                                                      grid.cell_volume, dt, coupling.wall_friction)
+            factor, inside = np.ascontiguousarray(factor), inside.astype(np.float64)
+        else:
+            factor = inside = ws.zeros_cells
+        _ckernels.mobile_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction, factor,
+                                         inside, ws.rigid, rho_f, dt, g, nx, ny, u_n, fluid_increment, viscous_force,
+                                         friction_density)
 
     # face coefficients β̃ = (1 − α_f)/ρ_f, and the floored one for the solve
     ws.fluid_density_field.fill(rho_f)
@@ -718,16 +732,23 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     pressure_n = state.pressure.copy()
     predicted = fws.predicted
 
+    # boundary data of the kernels, once per step
+    codes = _pressure.side_codes(boundaries)
+    mean_gradient = _pressure.mean_pressure_gradient(grid, boundaries)
+    inlet_speed, inlet_parabolic = _pressure._inlet_arrays(boundaries)
+    cubic = settings.face_interpolation is FaceInterpolation.CUBIC
+    spacing = grid.spacing
+
     def build_predictor(trial_particles):
         _rigid_field(coverage, trial_particles, ws.rigid_trial)
-        predicted[interior] = u_n + fluid_increment + ws.rigid_trial[interior] - ws.rigid[interior]
+        _ckernels.mobile_predictor(u_n, fluid_increment, ws.rigid_trial, ws.rigid, g, nx, ny, predicted)
         fws.ghosts.velocity.fill(predicted)
-        _pressure.interpolate_to_faces(predicted, grid, boundaries, state.time + dt, settings.face_interpolation,
-                                       out=ws.face_work)
+        _prkernels.interpolate_to_faces(predicted, g, nx, ny, codes, inlet_speed, inlet_parabolic, cubic, ws.face_work)
         return ws.face_work
 
     faces = build_predictor(trial)
-    _pressure.pressure_face_acceleration(pressure_n, ws.beta_solve, grid, boundaries, out=fws.face_pressure_acceleration)
+    _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, pressure_n, g, ws.beta_solve, nx, ny, spacing,
+                                          codes, mean_gradient)
     state.face_velocity[...] = faces + dt * fws.face_pressure_acceleration
     ws.face_start[...] = faces  # interp(u*) of the current trial, to shift the faces when U changes
     pressure_workspace = fws.pressure_workspace(settings.pressure.preconditioner)
@@ -762,12 +783,11 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         outer_total += pr.outer_iterations
         inner_total += pr.inner_iterations
         # surface-force density on the body part: ρ_f A + ∇·τ + P
-        _pressure.pressure_face_acceleration(state.pressure, ws.ones_face, grid, boundaries, out=fws.face_pressure_acceleration)
-        _pressure.centre_mean(fws.face_pressure_acceleration, grid, out=ws.centre_work)
-        np.multiply(fws.advection, rho_f, out=ws.force_density)
-        ws.force_density += viscous_force
-        ws.force_density += ws.centre_work
-        ws.force_density -= friction_density
+        _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, state.pressure, g, ws.ones_face, nx, ny,
+                                              spacing, codes, mean_gradient)
+        _prkernels.centre_mean(fws.face_pressure_acceleration, nx, ny, ws.centre_work)
+        _ckernels.held_force_density(fws.advection, viscous_force, ws.centre_work, friction_density, rho_f,
+                                     ws.force_density)
         fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
         if continuous is not None:  # the momentum the wall shear took from the fluid
             fluid_force += continuous.force
@@ -814,26 +834,26 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         _unpack(x_next, trial, radius, mobile)
         if timer is not None:
             timer.lap("dem")
-        old_faces = ws.face_start.copy()
-        new_faces = build_predictor(trial)
-        state.face_velocity += new_faces - old_faces
-        ws.face_start[...] = new_faces
+        _ckernels.shift_faces(state.face_velocity, build_predictor(trial), ws.face_start)
         if timer is not None:
             timer.lap("constraint_setup")
 
     # centres, on the final predictor u*(U⁽ᴷ⁾): mean of the two faces' fluid pressure accelerations, each weighted
     # by the smaller of the face's and the cell's fluid fraction (module docstring, step 2)
-    _pressure.pressure_face_acceleration(state.pressure, ws.fluid_beta, grid, boundaries, out=fws.face_pressure_acceleration)
-    _centre_pressure_acceleration(fws.face_pressure_acceleration, ws.face_fluid, fraction, ws.centre_work)
-    state.velocity[interior] = predicted[interior] + dt * ws.centre_work
+    _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, state.pressure, g, ws.fluid_beta, nx, ny,
+                                          spacing, codes, mean_gradient)
+    _ckernels.mobile_centre_update(fws.face_pressure_acceleration, ws.face_fluid, fraction, predicted, dt, g, nx, ny,
+                                   ws.centre_work, state.velocity)
     if timer is not None:
         timer.lap("other")
 
     # paper's eq. (15) from the same step, for comparison: Σ α σ ΔV (A + V + ā_p(mixture β))
-    _pressure.face_coefficients(state.density, grid, boundaries, out=fws.beta)
-    _pressure.pressure_face_acceleration(state.pressure, fws.beta, grid, boundaries, out=ws.face_work)
-    _pressure.centre_mean(ws.face_work, grid, out=fws.pressure_acceleration)
-    acceleration = fws.advection + fws.viscous + fws.pressure_acceleration
+    _prkernels.face_coefficients(state.density, g, nx, ny, codes, fws.beta)
+    _prkernels.pressure_face_acceleration(ws.face_work, state.pressure, g, fws.beta, nx, ny, spacing, codes,
+                                          mean_gradient)
+    _prkernels.centre_mean(ws.face_work, nx, ny, fws.pressure_acceleration)
+    acceleration = ws.acceleration
+    _ckernels.sum_three(fws.advection, fws.viscous, fws.pressure_acceleration, acceleration)
     paper_force, paper_torque = _particles.fluid_force(coverage, particles, acceleration)
     if timer is not None:
         timer.lap("force")
@@ -846,11 +866,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         particles.angular_velocity[...] = particles_result.angular_velocity
         ws.previous_acceleration[...] = (particles.velocity - start_particles.velocity) / dt
         ws.previous_angular_acceleration[...] = (particles.angular_velocity - start_particles.angular_velocity) / dt
-    old_fraction = fraction.copy()  # α at step n
+    old_fraction = ws.old_fraction_cells  # α at step n
+    old_fraction[...] = fraction
     # the body part of u^{n+1}: the end-of-step velocity at the step-n positions
     _rigid_field(coverage, particles_for_old_positions(start_particles, particles), ws.rigid_trial)
-    body_part_old = ws.rigid_trial[interior].copy()
-    fluid_part = state.velocity[interior] - body_part_old
     moved = bool(mobile.any())
     if moved:
         _keep_coverage(coverage, ws)
@@ -860,19 +879,12 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     fws.ghosts.scalar.fill(state.viscosity)
     _particles.volume_fraction(coverage, out=ws.fraction)
     _rigid_field(coverage, particles, ws.rigid)
-    new_fraction = ws.fraction
-    with np.errstate(divide="ignore", invalid="ignore"):
-        keep = np.where(old_fraction < 1.0, (1.0 - new_fraction) / (1.0 - old_fraction), 0.0)
-    keep = np.minimum(keep, 1.0)
-    uncovered = np.maximum(old_fraction - new_fraction, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        old_rigid_velocity = np.where(old_fraction > 0.0, body_part_old / np.where(old_fraction > 0, old_fraction, 1.0), 0.0)
-    new_fluid_part = fluid_part * keep + uncovered * old_rigid_velocity
-    state.velocity[interior] = ws.rigid[interior] + new_fluid_part
+    # u ← α'R' + φ keep + max(0, α − α') R, and the momentum it creates in swept cells (fused kernel)
+    _ckernels.mobile_geometry_update(state.velocity, ws.rigid_trial, ws.rigid, old_fraction, ws.fraction,
+                                     rho_f * grid.cell_volume / dt, g, nx, ny, ws.momentum_change)
     ws.swept_active = moved
     if moved:
-        _swept_cell_exchange(coverage, ws, (new_fluid_part - fluid_part) * (rho_f * grid.cell_volume / dt),
-                             particles.position - start_particles.position, grid)
+        _swept_cell_exchange(coverage, ws, ws.momentum_change, particles.position - start_particles.position, grid)
     else:
         ws.swept_force[...] = 0.0
         ws.swept_torque[...] = 0.0

@@ -236,3 +236,103 @@ def held_predictor_increment(velocity, advection, viscous, density, fraction, fr
                 increment = increment + friction_increment[a, i, j]
                 r = rigid[a, i, j]
                 predicted[a, g + i, g + j] = ((u + increment) + r) - r
+
+
+# -- the general (mobile) step: the same fusion of its element-wise expressions ------------------------------------
+@njit(cache=True)
+def mobile_predictor_parts(velocity, advection, viscous, density, fraction, friction_factor, inside, rigid, rho_f,
+                           dt, g, nx, ny, u_n, fluid_increment, viscous_force, friction_density):
+    """The U-independent part of the general step's predictor (:mod:`mics_core.rigid_constraint`, step 1), per
+    component a and interior cell c, with the cell wall-shear model:
+
+        uⁿ_c = u_c,   ∇·τ = V ρ_c,   Δu = (1 − α_c) Δt (A + ∇·τ/ρ_f) + F_c (u_c − R̄_c) χ_c,
+        R̄_c = (αR)_c/α_c where χ_c = 1 (else 0),   friction density ρ_f F_c (u_c − R̄_c) χ_c / (Δt α_c) (0 where α_c = 0),
+
+    F_c = −(1 − e^{−k_c Δt}) and χ_c of ``friction_factor``, ``inside`` (1/0), αR the step-n rigid field (``rigid``,
+    padded). Writes ``u_n``, ``fluid_increment`` [m/s], ``viscous_force`` and ``friction_density`` [N/m³], all
+    (2, nx, ny).
+    """
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                al = fraction[i, j]
+                u = velocity[a, g + i, g + j]
+                u_n[a, i, j] = u
+                vf = viscous[a, i, j] * density[g + i, g + j]
+                viscous_force[a, i, j] = vf
+                increment = ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
+                chi = inside[i, j]
+                body = rigid[a, g + i, g + j] / al if chi != 0.0 else 0.0
+                friction = (friction_factor[i, j] * (u - body)) * chi
+                fluid_increment[a, i, j] = increment + friction
+                if al > 0.0:
+                    friction_density[a, i, j] = rho_f * friction / (dt * al)
+                else:
+                    friction_density[a, i, j] = 0.0
+
+
+@njit(cache=True)
+def mobile_predictor(u_n, fluid_increment, rigid_trial, rigid, g, nx, ny, predicted):
+    """u*_c(U) = ((uⁿ_c + Δu_c) + α R_c(U)) − α R_c(Uⁿ) on the interior of the padded ``predicted`` (step 1)."""
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                predicted[a, g + i, g + j] = ((u_n[a, i, j] + fluid_increment[a, i, j]) + rigid_trial[a, g + i, g + j]
+                                              - rigid[a, g + i, g + j])
+
+
+@njit(cache=True)
+def shift_faces(face_velocity, new_faces, old_faces):
+    """û ← û + (new − old) on every face (the change of interp(u*) when the trial body velocity changes)."""
+    for a in range(2):
+        for i in range(face_velocity.shape[1]):
+            for j in range(face_velocity.shape[2]):
+                face_velocity[a, i, j] += new_faces[a, i, j] - old_faces[a, i, j]
+                old_faces[a, i, j] = new_faces[a, i, j]
+
+
+@njit(cache=True)
+def mobile_centre_update(face_acceleration, face_fluid, fraction, predicted, dt, g, nx, ny, centre, velocity):
+    """Centres of the general step (step 2): ``centre`` as :func:`held_centre_update`, u_c = u*_c + Δt centre in
+    every cell. Writes the interior of the padded ``velocity`` (ghosts untouched) and ``centre``."""
+    for i in range(nx):
+        for j in range(ny):
+            open_cell = 1.0 - fraction[i, j]
+            low = face_acceleration[0, i, j] * min(face_fluid[0, i, j], open_cell)
+            high = face_acceleration[0, i + 1, j] * min(face_fluid[0, i + 1, j], open_cell)
+            centre[0, i, j] = 0.5 * (low + high)
+            low = face_acceleration[1, i, j] * min(face_fluid[1, i, j], open_cell)
+            high = face_acceleration[1, i, j + 1] * min(face_fluid[1, i, j + 1], open_cell)
+            centre[1, i, j] = 0.5 * (low + high)
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                velocity[a, g + i, g + j] = predicted[a, g + i, g + j] + dt * centre[a, i, j]
+
+
+@njit(cache=True)
+def mobile_geometry_update(velocity, body_old, rigid, old_fraction, new_fraction, scale, g, nx, ny, momentum_change):
+    """The geometry update that keeps the fluid part (step 5), per component and interior cell:
+
+        φ_c = u_c − (αR)ⁿ_c,   keep = min(1, (1 − α'_c)/(1 − α_c)) (0 where α_c = 1),
+        φ'_c = φ_c keep + max(0, α_c − α'_c) R_c   (R_c = (αR)ⁿ_c/α_c, 0 where α_c = 0),
+        u_c ← (αR)'_c + φ'_c,   ΔM_c = (φ'_c − φ_c) · scale,
+
+    ``body_old`` the end-of-step body velocity at the step-n positions (αR)ⁿ and ``rigid`` the new one (αR)', both
+    padded; ``scale`` = ρ_f ΔV/Δt. Writes the interior of the padded ``velocity`` and ``momentum_change`` (2, nx, ny)
+    [N/m], the swept-cell exchange's input.
+    """
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                body = body_old[a, g + i, g + j]
+                fluid = velocity[a, g + i, g + j] - body
+                old = old_fraction[i, j]
+                new = new_fraction[i, j]
+                keep = (1.0 - new) / (1.0 - old) if old < 1.0 else 0.0
+                keep = min(keep, 1.0)
+                uncovered = max(old - new, 0.0)
+                old_rigid = body / old if old > 0.0 else 0.0
+                new_fluid = fluid * keep + uncovered * old_rigid
+                velocity[a, g + i, g + j] = rigid[a, g + i, g + j] + new_fluid
+                momentum_change[a, i, j] = (new_fluid - fluid) * scale

@@ -26,8 +26,22 @@ COARSEST_CELLS = 64
 """Coarsening stops at or below this many cells; that level is solved by a dense inverse."""
 
 
+_LAST_CODES: list = [None, None]  # (boundaries, codes) of the last call: the run loop asks ~12 times per step
+
+
 def side_codes(boundaries: BoundaryConditions) -> np.ndarray:
-    """(2, 2) int64 array [axis, high]: 0 periodic, 1 fixed normal velocity (wall/inlet), 2 outflow."""
+    """(2, 2) int64 array [axis, high]: 0 periodic, 1 fixed normal velocity (wall/inlet), 2 outflow.
+
+    The array of the last call is returned again for the same ``boundaries`` object (callers must not modify it).
+    """
+    if boundaries is _LAST_CODES[0]:
+        return _LAST_CODES[1]
+    codes = _side_codes(boundaries)
+    _LAST_CODES[0], _LAST_CODES[1] = boundaries, codes
+    return codes
+
+
+def _side_codes(boundaries: BoundaryConditions) -> np.ndarray:
     codes = np.zeros((2, 2), dtype=np.int64)
     for axis in (0, 1):
         for high in (0, 1):
