@@ -367,6 +367,60 @@ def find_candidates(particles: ParticleSet, grid: Grid, boundaries: BoundaryCond
     return first, second
 
 
+class ContactPlan:
+    """What :func:`advance` derives from the particles' sizes, densities and fixed flags, Δt, the contact parameters,
+    the grid and the boundaries (sub-step count, contact planes, domain, skin, stiffnesses, m, I, R), checked once and
+    kept while :meth:`matches` holds (the constrained coupling calls :func:`advance_planned` once per body-velocity
+    iteration, with the same particles each time).
+    """
+
+    def __init__(self, particles: ParticleSet, time_step: float, parameters: ContactParameters, grid: Grid,
+                 boundaries: BoundaryConditions) -> None:
+        n = particles.count
+        if not time_step > 0.0:
+            raise ValueError(f"time_step must be positive, got {time_step}")
+        self.time_step = time_step
+        self.parameters = parameters
+        self.grid = grid
+        self.boundaries = boundaries
+        self.diameter = particles.diameter.copy()
+        self.density = particles.density.copy()
+        self.fixed = np.ascontiguousarray(particles.fixed, dtype=np.bool_).copy()
+        self.nsub, self.tc = substep_count(particles, time_step, parameters)
+        self.dt_s = time_step / self.nsub
+        self.walls = contact_walls(grid, boundaries)
+        self.origin, self.length, self.periodic = _domain(grid, boundaries)
+        self.skin = default_skin(particles)
+        if n:
+            reach = 2.0 * (float(np.max(particles.diameter)) + self.skin)
+            for a in (0, 1):
+                if self.periodic[a] and self.length[a] <= reach:
+                    raise ValueError(
+                        f"periodic length along {'xy'[a]} ({self.length[a]} m) must exceed 2 (d_max + skin) = "
+                        f"{reach} m for minimum-image contacts"
+                    )
+        self.kn = float(parameters.normal_stiffness)
+        self.ratio = float(parameters.tangential_stiffness_ratio)
+        self.eta_t_ratio = math.sqrt(self.ratio) if parameters.tangential_damping else 0.0
+        self.rule = 1 if parameters.contact_end is ContactEnd.FORCE else 0
+        self.damping = damping_ratio(parameters.restitution)
+        self.radius = particles.radius
+        self.mass = particles.mass
+        self.inertia = particles.inertia
+        self.all_fixed = _every_particle_fixed(particles)
+
+    def matches(self, particles: ParticleSet, time_step: float, parameters: ContactParameters, grid: Grid,
+                boundaries: BoundaryConditions) -> bool:
+        """Whether this plan is that of these arguments."""
+        return (time_step == self.time_step
+                and (parameters is self.parameters or parameters == self.parameters)
+                and (grid is self.grid or grid == self.grid)
+                and (boundaries is self.boundaries or boundaries == self.boundaries)
+                and np.array_equal(particles.diameter, self.diameter)
+                and np.array_equal(particles.density, self.density)
+                and np.array_equal(particles.fixed, self.fixed))
+
+
 def advance(particles: ParticleSet, contact_state: ContactState, external_force: np.ndarray,
             external_torque: np.ndarray, time_step: float, parameters: ContactParameters, grid: Grid,
             boundaries: BoundaryConditions) -> ContactReport:
@@ -394,41 +448,32 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
     -------
     ContactReport
     """
+    return advance_planned(particles, contact_state, external_force, external_torque,
+                           ContactPlan(particles, time_step, parameters, grid, boundaries))
+
+
+def advance_planned(particles: ParticleSet, contact_state: ContactState, external_force: np.ndarray,
+                    external_torque: np.ndarray, plan: ContactPlan) -> ContactReport:
+    """:func:`advance` with its ``plan`` (:class:`ContactPlan`, which must match the particles and settings)."""
     n = particles.count
-    if not time_step > 0.0:
-        raise ValueError(f"time_step must be positive, got {time_step}")
+    time_step = plan.time_step
     fext = np.ascontiguousarray(external_force, dtype=np.float64).reshape(n, 2)
     text = np.ascontiguousarray(external_torque, dtype=np.float64).reshape(n)
-    nsub, tc = substep_count(particles, time_step, parameters)
-    dt_s = time_step / nsub
-    walls = contact_walls(grid, boundaries)
-    origin, length, periodic = _domain(grid, boundaries)
-    skin = default_skin(particles)
-    if n:
-        reach = 2.0 * (float(np.max(particles.diameter)) + skin)
-        for a in (0, 1):
-            if periodic[a] and length[a] <= reach:
-                raise ValueError(
-                    f"periodic length along {'xy'[a]} ({length[a]} m) must exceed 2 (d_max + skin) = {reach} m "
-                    "for minimum-image contacts"
-                )
-    kn = float(parameters.normal_stiffness)
-    ratio = float(parameters.tangential_stiffness_ratio)
-    eta_t_ratio = math.sqrt(ratio) if parameters.tangential_damping else 0.0
-    rule = 1 if parameters.contact_end is ContactEnd.FORCE else 0
     for name in ("position", "velocity", "angle", "angular_velocity"):
         arr = getattr(particles, name)
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             setattr(particles, name, np.ascontiguousarray(arr, dtype=np.float64))
-    if _every_particle_fixed(particles):
-        return advance_all_fixed(particles, contact_state, nsub, dt_s, tc)
+    if plan.all_fixed:
+        return advance_all_fixed(particles, contact_state, plan.nsub, plan.dt_s, plan.tc)
+    walls = plan.walls
+    kn = plan.kn
     out = ck.advance_contacts(
         particles.position, particles.velocity, particles.angle, particles.angular_velocity,
-        particles.radius, particles.mass, particles.inertia, np.ascontiguousarray(particles.fixed, dtype=np.bool_),
+        plan.radius, plan.mass, plan.inertia, plan.fixed,
         fext, text, walls.on, walls.axis, walls.coord, walls.sign, walls.velocity,
-        origin, length, periodic,
-        kn, damping_ratio(parameters.restitution), ratio * kn, float(parameters.friction), eta_t_ratio, rule,
-        int(nsub), float(dt_s), float(skin),
+        plan.origin, plan.length, plan.periodic,
+        kn, plan.damping, plan.ratio * kn, float(plan.parameters.friction), plan.eta_t_ratio, plan.rule,
+        int(plan.nsub), float(plan.dt_s), float(plan.skin),
         contact_state.first, contact_state.second, contact_state.tangential_displacement, contact_state.status,
     )
     (h_first, h_second, h_xi, h_status, c_fn, c_ft, c_nx, c_ny, c_delta, c_arm, impulse, ang_impulse,
@@ -439,9 +484,9 @@ def advance(particles: ParticleSet, contact_state: ContactState, external_force:
     point = particles.position[h_first] + c_arm[:, None] * normal
     contacts = ContactList(h_first.copy(), h_second.copy(), h_status.copy(), c_fn, c_ft, normal, point, c_delta)
     return ContactReport(
-        substeps=int(nsub),
-        substep=dt_s,
-        contact_duration=tc,
+        substeps=int(plan.nsub),
+        substep=plan.dt_s,
+        contact_duration=plan.tc,
         active_contacts=int(np.count_nonzero(h_status == ACTIVE)),
         max_overlap_ratio=float(max_ratio),
         contact_force=impulse / time_step,

@@ -268,6 +268,7 @@ class ConstraintWorkspace:
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
+        self.contact_plan: _contacts.ContactPlan | None = None
         # per-step buffers of the general step
         self.u_n = np.zeros((2, nx, ny))
         self.viscous_force = np.zeros((2, nx, ny))
@@ -761,6 +762,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
             factorization = ws.factorization = _pressure.RecycledFactorization(
                 pressure_workspace, coupling.refactor_iterations, coupling.refactor_change)
 
+    contact_plan = ws.contact_plan  # the DEM's particle- and settings-derived data, kept while they do not change
+    if contact_plan is None or not contact_plan.matches(particles, dt, contact_parameters, grid, boundaries):
+        contact_plan = ws.contact_plan = _contacts.ContactPlan(particles, dt, contact_parameters, grid, boundaries)
+
     ws.broyden.start_step()
     outer_total = inner_total = 0
     iterations = 0
@@ -799,16 +804,16 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
             timer.lap("force")
         if not mobile.any():
             particles_result = particles
-            contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque,
-                                               dt, contact_parameters, grid, boundaries)
+            contact_report = _contacts.advance_planned(particles, contact_state, fluid_force + body_force,
+                                                       fluid_torque, contact_plan)
             if timer is not None:
                 timer.lap("dem")
             break
         # DEM from the step-n state with this force
         candidate = start_particles.copy()
         candidate_contacts = start_contacts.copy()
-        contact_report = _contacts.advance(candidate, candidate_contacts, fluid_force + body_force, fluid_torque, dt,
-                                           contact_parameters, grid, boundaries)
+        contact_report = _contacts.advance_planned(candidate, candidate_contacts, fluid_force + body_force,
+                                                   fluid_torque, contact_plan)
         x_trial = _pack(trial, radius, mobile)
         x_hat = _pack(candidate, radius, mobile)
         residual = x_hat - x_trial
