@@ -418,14 +418,17 @@ class RecycledFactorization:
 def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
                      boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
                      factorization: RecycledFactorization, refresh_coefficients: bool = True) -> PressureReport:
-    """C-HSMAC as :func:`project`, each solve by Bi-CGSTAB on the current operator preconditioned by the LU of a
-    recent one (:class:`RecycledFactorization`) instead of the multigrid V-cycle.
+    """C-HSMAC as :func:`project`, each solve by Bi-CGSTAB on the current operator preconditioned by the LDLᵀ factors
+    of a recent one (:class:`RecycledFactorization`) instead of the multigrid V-cycle.
 
     Same criteria as :func:`project` (max|div û| < D₀; each solve to α^k ε_φ of the *current* operator ∇·(β∇φ)), so
     the result is the current operator's solution to the same tolerance; the factors only set the iteration count.
-    The operator is factored afresh when the factorization is ``stale`` (none yet, or a solve of an earlier projection
-    needed more than ``refactor_iterations`` Bi-CGSTAB iterations); if the projection does not converge with older
-    factors, they are refactored from this ``beta`` and C-HSMAC continues from where it stopped.
+    The operator is factored afresh when the factorization is ``stale``: none yet, a new operator whose diagonal moved
+    by more than ``refactor_change`` from the factored one, or a solve with the factors of an earlier operator that
+    needed more than ``refactor_iterations`` Bi-CGSTAB iterations. With such older factors C-HSMAC does one solve at a
+    time, each stopped after ``refactor_iterations`` + 1 iterations; if that was not enough the operator is factored and
+    C-HSMAC continues from where it stopped (with the next tolerance α^k ε_φ). The result does not depend on where a
+    solve stopped beyond D₀: û = û⁰ − Δt β∇(Σφ) with max|div û| < D₀ either way.
 
     Parameters
     ----------
@@ -447,6 +450,7 @@ def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.n
     h = s.hierarchy
     outer_total = inner_total = 0
     max_outer = int(settings.max_outer_iterations)
+    max_inner = int(settings.max_inner_iterations)
     if refresh_coefficients and f.factors is not None:
         f.current = False  # a new operator: the factors are of an earlier one
         build_fine_stencil(beta, grid.nx, grid.ny, s.spacing, h.slot_kind, h.weight, h.boundary_weight, h.diagonal)
@@ -454,26 +458,29 @@ def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.n
         if lk.max_relative_change(h.diagonal, f.reference_diagonal, grid.cells) > f.refactor_change:
             f.stale = True
     while True:
-        fresh = f.factors is None or (f.stale and not f.current)
-        if fresh:
+        if f.factors is None or (f.stale and not f.current):
             refresh_coefficients = False
             if not f.refactor(beta):  # not factorable: the multigrid C-HSMAC of project() for this projection
                 report = project(face_velocity, pressure, beta, grid, boundaries, time_step, settings, ws)
                 return PressureReport(outer_total + report.outer_iterations, inner_total + report.inner_iterations,
                                       report.max_divergence, report.converged)
         d = f.factors
+        # with the factors of an earlier operator: one solve of at most refactor_iterations + 1 Bi-CGSTAB iterations,
+        # then (not converged) refactor if it needed more, and C-HSMAC goes on where it stopped
+        budget = max_outer - outer_total if f.current else min(1, max_outer - outer_total)
+        inner_budget = max_inner if f.current else min(max_inner, f.refactor_iterations + 1)
         outer, inner, max_divergence, most = pk.chsmac_factored(
             face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
-            float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
-            max_outer - outer_total, int(settings.max_inner_iterations), h.singular, h.slot_kind, h.neighbour,
+            float(settings.divergence_tolerance), float(settings.solver_tolerance * settings.tightening ** outer_total),
+            float(settings.tightening), budget, inner_budget, h.singular, h.slot_kind, h.neighbour,
             h.weight, h.boundary_weight, h.diagonal, d.gauge, *d.factors, f.factor_work, s.work, s.rhs, ws.phi,
             ws.divergence, bool(refresh_coefficients))
+        refresh_coefficients = False
         outer_total += int(outer)
         inner_total += int(inner)
         if most > f.refactor_iterations and not f.current:
             f.stale = True
         converged = max_divergence < settings.divergence_tolerance
-        if converged or f.current or outer_total >= max_outer:
+        if converged or outer_total >= max_outer or (f.current and outer < budget):
             break
-        f.stale = True  # not converged with old factors: refactor from this β and continue
     return PressureReport(outer_total, inner_total, float(max_divergence), bool(converged))

@@ -186,7 +186,7 @@ class CouplingSettings:
     wall_shear: WallShearModel = WallShearModel.CELL
     mobile_pressure_solve: MobilePressureSolve = MobilePressureSolve.RECYCLED_LU
     refactor_iterations: int = 2
-    refactor_change: float = 0.5
+    refactor_change: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -766,6 +766,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     if contact_plan is None or not contact_plan.matches(particles, dt, contact_parameters, grid, boundaries):
         contact_plan = ws.contact_plan = _contacts.ContactPlan(particles, dt, contact_parameters, grid, boundaries)
 
+    x_start = _pack(start_particles, radius, mobile)
     ws.broyden.start_step()
     outer_total = inner_total = 0
     iterations = 0
@@ -817,7 +818,6 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         x_trial = _pack(trial, radius, mobile)
         x_hat = _pack(candidate, radius, mobile)
         residual = x_hat - x_trial
-        x_start = _pack(start_particles, radius, mobile)
         size = np.abs(residual).reshape(-1, 3).max(axis=1)
         scale = np.abs(x_hat - x_start).reshape(-1, 3).max(axis=1)
         change = float(size.max())
@@ -938,7 +938,11 @@ def _swept_cell_exchange(coverage: _particles.Coverage, ws: ConstraintWorkspace,
 
 def _pack(particles: ParticleSet, radius: np.ndarray, mobile: np.ndarray) -> np.ndarray:
     """[v_x, v_y, R ω] of the mobile particles as one vector [m/s]."""
-    return np.column_stack([particles.velocity[mobile], radius[mobile] * particles.angular_velocity[mobile]]).ravel()
+    velocity = particles.velocity[mobile]
+    out = np.empty((velocity.shape[0], 3))
+    out[:, :2] = velocity
+    out[:, 2] = radius[mobile] * particles.angular_velocity[mobile]
+    return out.ravel()
 
 
 def _unpack(x: np.ndarray, particles: ParticleSet, radius: np.ndarray, mobile: np.ndarray) -> None:

@@ -115,8 +115,12 @@ def test_refactor_triggers():
     i, j = np.argwhere((interior > 0.0) & (interior < 1e-8))[0]
     lifted[0, 1 + i, j] *= 1e3
     assert step(2.0 * lifted) == 1
-    # too many iterations with kept factors mark them stale: refactored at the next projection
+    # a solve with kept factors that needs more than refactor_iterations: stopped there, the operator factored and
+    # C-HSMAC continued within the same projection, which still meets D₀
     recycled.refactor_change = np.inf
     perturbed = 2.0 * _perturbed(beta, grid, 2, 0.2, 5.0)
-    assert step(perturbed) == 0 and recycled.stale
-    assert step(perturbed) == 1 and not recycled.stale
+    before = recycled.factorizations
+    report = project_recycled(faces.copy(), grid.new_scalar(), perturbed, grid, boundaries, 1e-3, settings, recycled)
+    assert recycled.factorizations == before + 1 and not recycled.stale and recycled.current
+    assert report.converged and report.outer_iterations >= 2
+    assert step(perturbed) == 0  # the same operator again
