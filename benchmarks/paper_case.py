@@ -7,7 +7,10 @@ For each coupling (constrained, the default, and the paper's order):
 
 1. ``run()`` end to end (settling + forcing, stopping after release as the case does);
 2. 2000 forcing steps of the real coupled run loop (:class:`mics_core.coupled_simulation.CoupledSimulation`, the
-   one every case uses, guards and all) after settling, **without** the early stop: ms per step, ns per cell-step, C-HSMAC solves and outer/inner iterations per step, and a cProfile
+   one every case uses, guards and all) after settling, **without** the early stop (the grain is released after
+   ≈ 450 of them and then rolls out of its pocket): ms per step, ns per cell-step, C-HSMAC solves and outer/inner
+   iterations per step, refactorisations per step of the general step's recycled pressure factorisation
+   (``MobilePressureSolve.RECYCLED_LU``, docs/method.md §4.3; 0 for the paper's order), and a cProfile
    split of the time over the functions that take most of it (profiled separately, so the timing above is
    not slowed by the profiler).
 
@@ -52,6 +55,8 @@ def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False) 
         counts["inner"] += report.fluid.inner_iterations
 
     simulation.add_observer(count)
+    factorization = simulation.workspace.constraint.factorization
+    factored = factorization.factorizations if factorization is not None else 0
 
     def loop():
         simulation.run(steps=steps, phase="forcing")
@@ -63,10 +68,13 @@ def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False) 
     else:
         loop()
     wall = time.perf_counter() - start
+    factorization = simulation.workspace.constraint.factorization
+    if factorization is not None:
+        factored = factorization.factorizations - factored
     cells = simulation.grid.cells
     result = dict(wall=wall, per_step=wall / steps, per_cell_step=wall / (steps * cells),
                   solves=counts["solves"] / steps, outer=counts["outer"] / steps, inner=counts["inner"] / steps,
-                  cells=cells)
+                  cells=cells, refactorizations=factored / steps)
     if profiler is not None:
         text = io.StringIO()
         pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(8)
@@ -94,7 +102,8 @@ def main() -> None:
         measured[scheme] = m
         print(f"[{scheme.value}] {args.steps} forcing steps: {m['wall']:.2f} s, {1e3 * m['per_step']:.3f} ms/step, "
               f"{1e9 * m['per_cell_step']:.0f} ns/cell-step on {m['cells']} cells; per step {m['solves']:.2f} C-HSMAC "
-              f"solves, {m['outer']:.2f} outer / {m['inner']:.2f} inner iterations")
+              f"solves, {m['outer']:.2f} outer / {m['inner']:.2f} inner iterations, {m['refactorizations']:.2f} "
+              f"refactorisations")
         if args.profile:
             print(forcing_steps(case, args.steps, profile=True)["profile"])
     c, p = measured[CouplingScheme.CONSTRAINED], measured[CouplingScheme.PAPER]

@@ -19,7 +19,7 @@ from mics_core import contacts
 from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene
 from mics_core.coupled_simulation import CoupledSimulation
 from mics_core.forcing import Forcing
-from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve, WallShearModel
+from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve, MobilePressureSolve, WallShearModel
 from mics_core.scene import Motion
 
 CASE = IncipientMotionCase(cells_per_diameter=8)
@@ -30,7 +30,9 @@ def _held_run(fast: bool, solve: HeldPressureSolve = HeldPressureSolve.ITERATIVE
               divergence_tolerance: float | None = None,
               wall_shear: WallShearModel = WallShearModel.CELL) -> CoupledSimulation:
     """The paper's case with every disc fixed, forced by its ΔP from rest; the fast path on or off, its pressure solve,
-    optionally another C-HSMAC divergence tolerance D₀ [1/s], and the wall-shear model."""
+    optionally another C-HSMAC divergence tolerance D₀ [1/s], and the wall-shear model. The general step (fast path
+    off, or a released grain) solves with ``MobilePressureSolve.ITERATIVE``, whose arithmetic the held path's
+    ITERATIVE solve reproduces bit for bit."""
     held = scene(CASE, SETUP)
     settings = held.settings
     if divergence_tolerance is not None:
@@ -38,7 +40,8 @@ def _held_run(fast: bool, solve: HeldPressureSolve = HeldPressureSolve.ITERATIVE
             settings.pressure, divergence_tolerance=divergence_tolerance))
     held = held.with_changes(particles=tuple(dataclasses.replace(d, motion=Motion.FIXED) for d in held.particles),
                              forcing=Forcing.constant_pressure_drop(SETUP.pressure_drop), settings=settings,
-                             coupling=CouplingSettings(held_pressure_solve=solve, wall_shear=wall_shear))
+                             coupling=CouplingSettings(held_pressure_solve=solve, wall_shear=wall_shear,
+                                                       mobile_pressure_solve=MobilePressureSolve.ITERATIVE))
     simulation = CoupledSimulation(held)
     simulation.workspace.constraint.hold_cache = fast
     return simulation

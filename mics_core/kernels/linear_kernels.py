@@ -574,55 +574,79 @@ def ldl_symbolic(n, column_start, row_index, parent, column_count, flag):
 
 
 @njit(cache=True)
-def ldl_numeric(n, column_start, row_index, value, lower_start, parent, column_count, lower_index, lower_value,
-                diagonal_out, y, pattern, flag):
-    """Numeric A = L D Lᵀ (L unit lower, CSC) of a symmetric matrix with the pattern of :func:`ldl_symbolic`.
+def ldl_row_structure(n, lower_start, lower_index, row_start, row_column, row_slot):
+    """The pattern of L (strict lower part, CSC: ``lower_index`` the rows of each column, ascending, from
+    :func:`ldl_pattern`) by rows: row k's columns i in ascending order
+    (``row_column[row_start[k]:row_start[k + 1]]``) and the CSC slot of each entry L_ki (``row_slot``)."""
+    for k in range(n + 1):
+        row_start[k] = 0
+    for i in range(n):
+        for p in range(lower_start[i], lower_start[i + 1]):
+            row_start[lower_index[p] + 1] += 1
+    for k in range(n):
+        row_start[k + 1] += row_start[k]
+    fill = row_start[:n].copy()
+    for i in range(n):
+        for p in range(lower_start[i], lower_start[i + 1]):
+            k = lower_index[p]
+            row_column[fill[k]] = i
+            row_slot[fill[k]] = p
+            fill[k] += 1
 
-    Davis (2005) ``ldl_numeric`` (up-looking, row k of L by a sparse triangular solve along the elimination tree
-    ``parent``); reads the entries A_ik, i ≤ k, of each CSC column k (``value``). No pivoting: A must be symmetric
-    positive definite (the gauge-fixed pressure operator is). ``lower_start`` (n+1,) from the column counts;
-    ``lower_index``, ``lower_value`` receive L's strictly lower part, ``diagonal_out`` D; ``column_count`` is
-    rewritten; ``y``, ``pattern``, ``flag`` (n,) scratch.
+
+@njit(cache=True)
+def ldl_pattern(n, column_start, row_index, lower_start, parent, lower_index, count, pattern, flag):
+    """Row indices of every column of L (ascending within a column): Davis's (2005) up-looking pass along the
+    elimination tree ``parent`` without the arithmetic. ``count``, ``pattern``, ``flag`` (n,) scratch."""
+    for k in range(n):
+        flag[k] = k
+        count[k] = 0
+        for p in range(column_start[k], column_start[k + 1]):
+            i = row_index[p]
+            if i < k:
+                while flag[i] != k:
+                    flag[i] = k
+                    lower_index[lower_start[i] + count[i]] = k
+                    count[i] += 1
+                    i = parent[i]
+
+
+@njit(cache=True)
+def ldl_numeric(n, column_start, row_index, value, lower_start, lower_index, row_start, row_column, row_slot,
+                lower_value, diagonal_out, y):
+    """Numeric A = L D Lᵀ (L unit lower, CSC) of a symmetric matrix with a fixed pattern (Davis 2005, "LDL").
+
+    Up-looking: row k of L solves L_{0:k,0:k} D x = A_{0:k,k}, its entries i taken in ascending order (a topological
+    order of the lower-triangular solve) from the row structure of :func:`ldl_row_structure`, each written into its
+    CSC slot. Reads the entries A_ik, i ≤ k, of each CSC column k (``value``). No pivoting: A must be symmetric
+    positive definite (the gauge-fixed pressure operator is). ``lower_value`` receives L's strictly lower part,
+    ``diagonal_out`` D; ``y`` (n,) scratch, zero on entry and exit.
 
     Returns
     -------
     n when every pivot D_k > 0, else the first column k with D_k ≤ 0.
     """
     for k in range(n):
-        y[k] = 0.0
-        top = n
-        flag[k] = k
-        column_count[k] = 0
         for p in range(column_start[k], column_start[k + 1]):
             i = row_index[p]
             if i <= k:
                 y[i] += value[p]
-                length = 0
-                while flag[i] != k:
-                    pattern[length] = i
-                    length += 1
-                    flag[i] = k
-                    i = parent[i]
-                while length > 0:
-                    top -= 1
-                    length -= 1
-                    pattern[top] = pattern[length]
         d = y[k]
         y[k] = 0.0
-        for t in range(top, n):
-            i = pattern[t]
+        for t in range(row_start[k], row_start[k + 1]):
+            i = row_column[t]
             yi = y[i]
             y[i] = 0.0
-            end = lower_start[i] + column_count[i]
+            end = row_slot[t]
             for p in range(lower_start[i], end):
                 y[lower_index[p]] -= lower_value[p] * yi
             l_ki = yi / diagonal_out[i]
             d -= l_ki * yi
-            lower_index[end] = k
             lower_value[end] = l_ki
-            column_count[i] += 1
         diagonal_out[k] = d
         if not d > 0.0:
+            for c in range(n):
+                y[c] = 0.0
             return k
     return n
 

@@ -117,9 +117,10 @@ class SymmetricFactorization:
     For an operator whose *values* change from step to step (the constrained coupling's β̃ follows the particles) but
     whose stencil does not: the ordering P and the pattern of L are computed once from the grid's structure, and
     :meth:`refactor` only redoes the numeric factorisation (Davis 2005, "LDL": up-looking LDLᵀ along the elimination
-    tree, :func:`~mics_core.kernels.linear_kernels.ldl_numeric`; no pivoting, M being symmetric positive definite
-    once gauge-fixed). Measured at 48 × 40 cells: ≈ 0.3 ms per refactorisation against ≈ 5 ms for
-    :class:`DirectPoissonSolver` (SuperLU, plus the conversion of its factors).
+    tree, :func:`~mics_core.kernels.linear_kernels.ldl_numeric`, with the rows' patterns precomputed; no pivoting, M
+    being symmetric positive definite once gauge-fixed). Measured at 48 × 40 cells (26 000 entries in L, ≈ 420 000
+    multiply-adds): ≈ 0.5 ms per refactorisation on a quiet core against ≈ 5 ms for :class:`DirectPoissonSolver`
+    (SuperLU, plus the conversion of its factors).
 
     P is SuperLU's minimum-degree ordering of Mᵀ + M computed on the structure (unit couplings), so it does not
     depend on β. Singular case (no outflow side): as :class:`DirectPoissonSolver`, the row and column of one gauge
@@ -176,12 +177,17 @@ class SymmetricFactorization:
         self.parent = parent
         self.lower_start = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
         self.lower_index = np.zeros(entries, dtype=np.int64)
+        filled = np.zeros(n, dtype=np.int64)
+        lk.ldl_pattern(n, self.column_start, self.row_index, self.lower_start, parent, self.lower_index, filled,
+                       np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64))
+        assert np.array_equal(filled, count)
+        self.row_start = np.zeros(n + 1, dtype=np.int64)
+        self.row_column = np.zeros(entries, dtype=np.int64)
+        self.row_slot = np.zeros(entries, dtype=np.int64)
+        lk.ldl_row_structure(n, self.lower_start, self.lower_index, self.row_start, self.row_column, self.row_slot)
         self.lower_value = np.zeros(entries)
         self.diagonal = np.zeros(n)
-        self._count = count
         self._y = np.zeros(n)
-        self._pattern = np.zeros(n, dtype=np.int64)
-        self._flag = flag
         self.work = np.zeros(n)
 
     @property
@@ -201,9 +207,9 @@ class SymmetricFactorization:
         """Numeric LDLᵀ of the hierarchy's current level-0 operator; False if a pivot was not positive."""
         lk.ldl_assemble(hierarchy.diagonal, hierarchy.weight, self.cells, self.diagonal_entry, self.weight_entry,
                         self.value)
-        done = lk.ldl_numeric(self.cells, self.column_start, self.row_index, self.value, self.lower_start, self.parent,
-                              self._count, self.lower_index, self.lower_value, self.diagonal, self._y, self._pattern,
-                              self._flag)
+        done = lk.ldl_numeric(self.cells, self.column_start, self.row_index, self.value, self.lower_start,
+                              self.lower_index, self.row_start, self.row_column, self.row_slot, self.lower_value,
+                              self.diagonal, self._y)
         return done == self.cells
 
     def solve(self, rhs: np.ndarray, out: np.ndarray) -> np.ndarray:
