@@ -1,6 +1,7 @@
 """Wall time of the paper's incipient-motion case per coupling scheme (goal: ≤ 2 s for 2000 forcing steps).
 
-Run: ``python benchmarks/paper_case.py [--cells-per-diameter 8] [--steps 2000]`` (numba cache warm: the first
+Run: ``python benchmarks/paper_case.py [--cells-per-diameter 8] [--steps 2000] [--mobile-pressure-solve iterative|recycled_lu]``
+(``CouplingSettings.mobile_pressure_solve`` of the constrained coupling, default iterative; numba cache warm: the first
 call of a fresh install compiles; the script warms up before timing). Single process, single thread.
 
 For each coupling (constrained, the default, and the paper's order):
@@ -10,7 +11,7 @@ For each coupling (constrained, the default, and the paper's order):
    one every case uses, guards and all) after settling, **without** the early stop (the grain is released after
    ≈ 450 of them and then rolls out of its pocket): ms per step, ns per cell-step, C-HSMAC solves and outer/inner
    iterations per step, refactorisations per step of the general step's recycled pressure factorisation
-   (``MobilePressureSolve.RECYCLED_LU``, docs/method.md §4.3; 0 for the paper's order), and a cProfile
+   (``MobilePressureSolve.RECYCLED_LU``, docs/method.md §4.3; 0 with ITERATIVE and for the paper's order), and a cProfile
    split of the time over the functions that take most of it (profiled separately, so the timing above is
    not slowed by the profiler).
 
@@ -33,20 +34,23 @@ from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop,
 from mics_core.coupled_simulation import CoupledSimulation  # noqa: E402
 from mics_core.coupling import CouplingScheme  # noqa: E402
 from mics_core.forcing import Forcing  # noqa: E402
+from mics_core.rigid_constraint import CouplingSettings, MobilePressureSolve  # noqa: E402
 
 
-def _settled(case: IncipientMotionCase) -> CoupledSimulation:
-    """The case's simulation after 400 settling steps (not timed), switched to its forcing."""
-    simulation = CoupledSimulation(scene(case))
+def _settled(case: IncipientMotionCase, coupling: CouplingSettings | None = None) -> CoupledSimulation:
+    """The case's simulation after 400 settling steps (not timed), switched to its forcing; ``coupling``: the
+    constrained coupling's settings (default ones when None)."""
+    simulation = CoupledSimulation(scene(case).with_changes(coupling=coupling) if coupling is not None else scene(case))
     simulation.run(steps=400, phase="settling")
     simulation.restart_clock()
     simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(case))
     return simulation
 
 
-def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False) -> dict:
+def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False,
+                  coupling: CouplingSettings | None = None) -> dict:
     """Time ``steps`` forcing steps of the real coupled run loop; returns the measured costs."""
-    simulation = _settled(case)
+    simulation = _settled(case, coupling)
     counts = dict(solves=0, outer=0, inner=0)
 
     def count(sim, report):
@@ -87,7 +91,10 @@ def main() -> None:
     parser.add_argument("--cells-per-diameter", type=int, default=8)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--profile", action="store_true", help="also print a cProfile split (separate run)")
+    parser.add_argument("--mobile-pressure-solve", choices=[m.value for m in MobilePressureSolve], default="iterative",
+                        help="the constrained coupling's pressure solve (CouplingSettings.mobile_pressure_solve)")
     args = parser.parse_args()
+    coupling = CouplingSettings(mobile_pressure_solve=MobilePressureSolve(args.mobile_pressure_solve))
     base = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter, forcing_steps=args.steps)
     measured = {}
     for scheme in (CouplingScheme.CONSTRAINED, CouplingScheme.PAPER):
@@ -98,14 +105,14 @@ def main() -> None:
         wall = time.perf_counter() - start
         forcing = len(result.time_series["time"]) - 1
         print(f"[{scheme.value}] run(): {wall:.2f} s for {result.settling.steps} settling + {forcing} forcing steps")
-        m = forcing_steps(case, args.steps)
+        m = forcing_steps(case, args.steps, coupling=coupling)
         measured[scheme] = m
         print(f"[{scheme.value}] {args.steps} forcing steps: {m['wall']:.2f} s, {1e3 * m['per_step']:.3f} ms/step, "
               f"{1e9 * m['per_cell_step']:.0f} ns/cell-step on {m['cells']} cells; per step {m['solves']:.2f} C-HSMAC "
               f"solves, {m['outer']:.2f} outer / {m['inner']:.2f} inner iterations, {m['refactorizations']:.2f} "
               f"refactorisations")
         if args.profile:
-            print(forcing_steps(case, args.steps, profile=True)["profile"])
+            print(forcing_steps(case, args.steps, profile=True, coupling=coupling)["profile"])
     c, p = measured[CouplingScheme.CONSTRAINED], measured[CouplingScheme.PAPER]
     print(f"ratio constrained / paper: time {c['wall'] / p['wall']:.2f}, C-HSMAC solves {c['solves'] / p['solves']:.2f}")
 

@@ -117,15 +117,20 @@ class MobilePressureSolve(Enum):
     The operator ∇·(β̃∇φ) changes with the particles' positions, i.e. by little from one step to the next while a grain
     rests or moves slowly, and not at all between the body-velocity iterations of one step.
 
-    RECYCLED_LU (default): C-HSMAC whose Bi-CGSTAB solves of the *current* operator are preconditioned by a sparse LU
-        of a recent one (:class:`~mics_core.pressure.RecycledFactorization`, :func:`~mics_core.pressure.project_recycled`),
-        refactored when a solve needs more than ``CouplingSettings.refactor_iterations`` iterations. Same criteria
-        (max|div û| < D₀, each solve to α^k ε_φ), so the answer is the current operator's to the same tolerance.
-    ITERATIVE: C-HSMAC with the multigrid-preconditioned Bi-CGSTAB (:func:`~mics_core.pressure.project`).
+    ITERATIVE (default): C-HSMAC with the multigrid-preconditioned Bi-CGSTAB (:func:`~mics_core.pressure.project`).
+    RECYCLED_LU: C-HSMAC whose Bi-CGSTAB solves of the *current* operator are preconditioned by a sparse LDLᵀ
+        factorisation of a recent one (:class:`~mics_core.pressure.RecycledFactorization`,
+        :func:`~mics_core.pressure.project_recycled`), refactored when the operator's diagonal moved by more than
+        ``CouplingSettings.refactor_change`` or a solve needs more than ``refactor_iterations`` iterations. Same
+        criteria (max|div û| < D₀, each solve to α^k ε_φ), so the answer is the current operator's to the same
+        tolerance. Measured (docs/validation.md §7.8): a grain resting on its contacts needs no refactorisation and
+        its steps are ≈ 15 % faster (1 instead of ≈ 5.5 Bi-CGSTAB iterations per solve); in the paper's forcing, where
+        the grain rolls out of its pocket after ≈ 450 steps and the operator has to be refactored almost every step,
+        it is not faster than ITERATIVE (within the noise, up to 5 % slower), so it is not the default.
     """
 
-    RECYCLED_LU = "recycled_lu"
     ITERATIVE = "iterative"
+    RECYCLED_LU = "recycled_lu"
 
 
 class WallShearModel(Enum):
@@ -169,7 +174,7 @@ class CouplingSettings:
     held_pressure_solve : the pressure solve of the held-particle fast path (:class:`HeldPressureSolve`, default
         DIRECT).
     mobile_pressure_solve : the pressure solve of the general step (:class:`MobilePressureSolve`, default
-        RECYCLED_LU).
+        ITERATIVE).
     refactor_iterations : RECYCLED_LU refactors once a solve took more Bi-CGSTAB iterations than this [1].
     refactor_change : RECYCLED_LU refactors when the operator's diagonal changed by more than this fraction in a cell
         since the last factorisation [1].
@@ -184,7 +189,7 @@ class CouplingSettings:
     added_mass_coefficient: float = 1.0
     held_pressure_solve: HeldPressureSolve = HeldPressureSolve.DIRECT
     wall_shear: WallShearModel = WallShearModel.CELL
-    mobile_pressure_solve: MobilePressureSolve = MobilePressureSolve.RECYCLED_LU
+    mobile_pressure_solve: MobilePressureSolve = MobilePressureSolve.ITERATIVE
     refactor_iterations: int = 2
     refactor_change: float = 2.0
 
