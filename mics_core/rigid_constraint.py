@@ -111,6 +111,28 @@ class HeldPressureSolve(Enum):
     ITERATIVE = "iterative"
 
 
+class MobilePressureSolve(Enum):
+    """How the general constrained step (any particle mobile) solves its pressure equation (docs/method.md §4.3, §8b).
+
+    The operator ∇·(β̃∇φ) changes with the particles' positions, i.e. by little from one step to the next while a grain
+    rests or moves slowly, and not at all between the body-velocity iterations of one step.
+
+    ITERATIVE (default): C-HSMAC with the multigrid-preconditioned Bi-CGSTAB (:func:`~mics_core.pressure.project`).
+    RECYCLED_LU: C-HSMAC whose Bi-CGSTAB solves of the *current* operator are preconditioned by a sparse LDLᵀ
+        factorisation of a recent one (:class:`~mics_core.pressure.RecycledFactorization`,
+        :func:`~mics_core.pressure.project_recycled`), refactored when the operator's diagonal moved by more than
+        ``CouplingSettings.refactor_change`` or a solve needs more than ``refactor_iterations`` iterations. Same
+        criteria (max|div û| < D₀, each solve to α^k ε_φ), so the answer is the current operator's to the same
+        tolerance. Measured (docs/validation.md §7.8): a grain resting on its contacts needs no refactorisation and
+        its steps are ≈ 15 % faster (1 instead of ≈ 5.5 Bi-CGSTAB iterations per solve); in the paper's forcing, where
+        the grain rolls out of its pocket after ≈ 450 steps and the operator has to be refactored almost every step,
+        it is not faster than ITERATIVE (within the noise, up to 5 % slower), so it is not the default.
+    """
+
+    ITERATIVE = "iterative"
+    RECYCLED_LU = "recycled_lu"
+
+
 class WallShearModel(Enum):
     """How the no-slip wall shear on the fluid next to a body is modelled in the constrained coupling
     (docs/method.md §8b, step 1); both are added on top of the viscous stencil of the mixture velocity and moved
@@ -150,7 +172,12 @@ class CouplingSettings:
     wall_shear : the wall-shear model (:class:`WallShearModel`, default CELL).
     added_mass_coefficient : C_a of the relaxation weight w = m/(m + C_a ρ_f V) [1].
     held_pressure_solve : the pressure solve of the held-particle fast path (:class:`HeldPressureSolve`, default
-        DIRECT); the general step always iterates.
+        DIRECT).
+    mobile_pressure_solve : the pressure solve of the general step (:class:`MobilePressureSolve`, default
+        ITERATIVE).
+    refactor_iterations : RECYCLED_LU refactors once a solve took more Bi-CGSTAB iterations than this [1].
+    refactor_change : RECYCLED_LU refactors when the operator's diagonal changed by more than this fraction in a cell
+        since the last factorisation [1].
     """
 
     max_iterations: int = 30
@@ -162,6 +189,9 @@ class CouplingSettings:
     added_mass_coefficient: float = 1.0
     held_pressure_solve: HeldPressureSolve = HeldPressureSolve.DIRECT
     wall_shear: WallShearModel = WallShearModel.CELL
+    mobile_pressure_solve: MobilePressureSolve = MobilePressureSolve.ITERATIVE
+    refactor_iterations: int = 2
+    refactor_change: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -242,6 +272,17 @@ class ConstraintWorkspace:
         self.body_change = np.zeros((nx, ny))
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
+        self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
+        self.contact_plan: _contacts.ContactPlan | None = None
+        # per-step buffers of the general step
+        self.u_n = np.zeros((2, nx, ny))
+        self.viscous_force = np.zeros((2, nx, ny))
+        self.fluid_increment = np.zeros((2, nx, ny))
+        self.friction_density = np.zeros((2, nx, ny))
+        self.momentum_change = np.zeros((2, nx, ny))
+        self.acceleration = np.zeros((2, nx, ny))
+        self.old_fraction_cells = np.zeros((nx, ny))
+        self.zeros_cells = np.zeros((nx, ny))
 
     def forget_swept_exchange(self) -> None:
         """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
@@ -648,26 +689,31 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     # A, V of the mixture velocity (predict() also fills the mixture β and faces, which we replace)
     predict(state, grid, boundaries, fluid, settings, fws, timer)
     interior = (slice(None), slice(g, g + nx), slice(g, g + ny))
-    u_n = state.velocity[interior].copy()
-    mixture_density = grid.interior(state.density)
-    viscous_force = fws.viscous * mixture_density  # ∇·τ [N/m³]
-    fluid_increment = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
+    u_n = ws.u_n
+    viscous_force = ws.viscous_force  # ∇·τ [N/m³]
+    fluid_increment = ws.fluid_increment
+    friction_density = ws.friction_density
     # wall shear on the fluid part of partially covered cells (module docstring, step 1)
     continuous = None
     if coupling.wall_shear is WallShearModel.CONTINUOUS:
+        u_n[...] = state.velocity[interior]
+        np.multiply(fws.viscous, grid.interior(state.density), out=viscous_force)
+        fluid_increment[...] = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
         continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
                                          coupling.wall_friction)
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
-        friction_density = np.zeros_like(fluid_increment)
-    else:
+        friction_density.fill(0.0)
+    else:  # the cell model, fused (:func:`~mics_core.kernels.constraint_kernels.mobile_predictor_parts`)
         _single_body_wall_length(coverage, particles, boundaries, ws.wall_length)
-        friction_increment = _wall_friction_increment(u_n, ws.rigid[interior], fraction, ws.wall_length,
-                                                      fluid.kinematic_viscosity, grid.cell_volume, dt,
-                                                      coupling.wall_friction)
-        fluid_increment += friction_increment
-        with np.errstate(divide="ignore", invalid="ignore"):
-            friction_density = np.where(fraction > 0.0, rho_f * friction_increment
-                                        / (dt * np.where(fraction > 0.0, fraction, 1.0)), 0.0)
+        if coupling.wall_friction > 0.0:
+            factor, inside, _ = _wall_friction_factor(fraction, ws.wall_length, fluid.kinematic_viscosity,
+                                                      grid.cell_volume, dt, coupling.wall_friction)
+            factor, inside = np.ascontiguousarray(factor), inside.astype(np.float64)
+        else:
+            factor = inside = ws.zeros_cells
+        _ckernels.mobile_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction, factor,
+                                         inside, ws.rigid, rho_f, dt, g, nx, ny, u_n, fluid_increment, viscous_force,
+                                         friction_density)
 
     # face coefficients β̃ = (1 − α_f)/ρ_f, and the floored one for the solve
     ws.fluid_density_field.fill(rho_f)
@@ -692,20 +738,40 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     pressure_n = state.pressure.copy()
     predicted = fws.predicted
 
+    # boundary data of the kernels, once per step
+    codes = _pressure.side_codes(boundaries)
+    mean_gradient = _pressure.mean_pressure_gradient(grid, boundaries)
+    inlet_speed, inlet_parabolic = _pressure._inlet_arrays(boundaries)
+    cubic = settings.face_interpolation is FaceInterpolation.CUBIC
+    spacing = grid.spacing
+
     def build_predictor(trial_particles):
         _rigid_field(coverage, trial_particles, ws.rigid_trial)
-        predicted[interior] = u_n + fluid_increment + ws.rigid_trial[interior] - ws.rigid[interior]
+        _ckernels.mobile_predictor(u_n, fluid_increment, ws.rigid_trial, ws.rigid, g, nx, ny, predicted)
         fws.ghosts.velocity.fill(predicted)
-        _pressure.interpolate_to_faces(predicted, grid, boundaries, state.time + dt, settings.face_interpolation,
-                                       out=ws.face_work)
+        _prkernels.interpolate_to_faces(predicted, g, nx, ny, codes, inlet_speed, inlet_parabolic, cubic, ws.face_work)
         return ws.face_work
 
     faces = build_predictor(trial)
-    _pressure.pressure_face_acceleration(pressure_n, ws.beta_solve, grid, boundaries, out=fws.face_pressure_acceleration)
+    _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, pressure_n, g, ws.beta_solve, nx, ny, spacing,
+                                          codes, mean_gradient)
     state.face_velocity[...] = faces + dt * fws.face_pressure_acceleration
     ws.face_start[...] = faces  # interp(u*) of the current trial, to shift the faces when U changes
     pressure_workspace = fws.pressure_workspace(settings.pressure.preconditioner)
+    factorization = None
+    if coupling.mobile_pressure_solve is MobilePressureSolve.RECYCLED_LU:
+        factorization = ws.factorization
+        if (factorization is None or factorization.workspace is not pressure_workspace
+                or factorization.refactor_iterations != coupling.refactor_iterations
+                or factorization.refactor_change != coupling.refactor_change):
+            factorization = ws.factorization = _pressure.RecycledFactorization(
+                pressure_workspace, coupling.refactor_iterations, coupling.refactor_change)
 
+    contact_plan = ws.contact_plan  # the DEM's particle- and settings-derived data, kept while they do not change
+    if contact_plan is None or not contact_plan.matches(particles, dt, contact_parameters, grid, boundaries):
+        contact_plan = ws.contact_plan = _contacts.ContactPlan(particles, dt, contact_parameters, grid, boundaries)
+
+    x_start = _pack(start_particles, radius, mobile)
     ws.broyden.start_step()
     outer_total = inner_total = 0
     iterations = 0
@@ -716,19 +782,23 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         timer.lap("constraint_setup")
     while True:
         iterations += 1
-        pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
-                               settings.pressure, pressure_workspace)
+        # β̃ is the same in every iteration of the step: its operator is built by the first projection only
+        if factorization is not None:
+            pr = _pressure.project_recycled(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
+                                            settings.pressure, factorization, refresh_coefficients=iterations == 1)
+        else:
+            pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
+                                   settings.pressure, pressure_workspace, refresh_coefficients=iterations == 1)
         if timer is not None:
             timer.lap("pressure")
         outer_total += pr.outer_iterations
         inner_total += pr.inner_iterations
         # surface-force density on the body part: ρ_f A + ∇·τ + P
-        _pressure.pressure_face_acceleration(state.pressure, ws.ones_face, grid, boundaries, out=fws.face_pressure_acceleration)
-        _pressure.centre_mean(fws.face_pressure_acceleration, grid, out=ws.centre_work)
-        np.multiply(fws.advection, rho_f, out=ws.force_density)
-        ws.force_density += viscous_force
-        ws.force_density += ws.centre_work
-        ws.force_density -= friction_density
+        _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, state.pressure, g, ws.ones_face, nx, ny,
+                                              spacing, codes, mean_gradient)
+        _prkernels.centre_mean(fws.face_pressure_acceleration, nx, ny, ws.centre_work)
+        _ckernels.held_force_density(fws.advection, viscous_force, ws.centre_work, friction_density, rho_f,
+                                     ws.force_density)
         fluid_force, fluid_torque = _force_on_bodies(coverage, ws, ws.force_density, particles)
         if continuous is not None:  # the momentum the wall shear took from the fluid
             fluid_force += continuous.force
@@ -740,20 +810,19 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
             timer.lap("force")
         if not mobile.any():
             particles_result = particles
-            contact_report = _contacts.advance(particles, contact_state, fluid_force + body_force, fluid_torque,
-                                               dt, contact_parameters, grid, boundaries)
+            contact_report = _contacts.advance_planned(particles, contact_state, fluid_force + body_force,
+                                                       fluid_torque, contact_plan)
             if timer is not None:
                 timer.lap("dem")
             break
         # DEM from the step-n state with this force
         candidate = start_particles.copy()
         candidate_contacts = start_contacts.copy()
-        contact_report = _contacts.advance(candidate, candidate_contacts, fluid_force + body_force, fluid_torque, dt,
-                                           contact_parameters, grid, boundaries)
+        contact_report = _contacts.advance_planned(candidate, candidate_contacts, fluid_force + body_force,
+                                                   fluid_torque, contact_plan)
         x_trial = _pack(trial, radius, mobile)
         x_hat = _pack(candidate, radius, mobile)
         residual = x_hat - x_trial
-        x_start = _pack(start_particles, radius, mobile)
         size = np.abs(residual).reshape(-1, 3).max(axis=1)
         scale = np.abs(x_hat - x_start).reshape(-1, 3).max(axis=1)
         change = float(size.max())
@@ -775,26 +844,26 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         _unpack(x_next, trial, radius, mobile)
         if timer is not None:
             timer.lap("dem")
-        old_faces = ws.face_start.copy()
-        new_faces = build_predictor(trial)
-        state.face_velocity += new_faces - old_faces
-        ws.face_start[...] = new_faces
+        _ckernels.shift_faces(state.face_velocity, build_predictor(trial), ws.face_start)
         if timer is not None:
             timer.lap("constraint_setup")
 
     # centres, on the final predictor u*(U⁽ᴷ⁾): mean of the two faces' fluid pressure accelerations, each weighted
     # by the smaller of the face's and the cell's fluid fraction (module docstring, step 2)
-    _pressure.pressure_face_acceleration(state.pressure, ws.fluid_beta, grid, boundaries, out=fws.face_pressure_acceleration)
-    _centre_pressure_acceleration(fws.face_pressure_acceleration, ws.face_fluid, fraction, ws.centre_work)
-    state.velocity[interior] = predicted[interior] + dt * ws.centre_work
+    _prkernels.pressure_face_acceleration(fws.face_pressure_acceleration, state.pressure, g, ws.fluid_beta, nx, ny,
+                                          spacing, codes, mean_gradient)
+    _ckernels.mobile_centre_update(fws.face_pressure_acceleration, ws.face_fluid, fraction, predicted, dt, g, nx, ny,
+                                   ws.centre_work, state.velocity)
     if timer is not None:
         timer.lap("other")
 
     # paper's eq. (15) from the same step, for comparison: Σ α σ ΔV (A + V + ā_p(mixture β))
-    _pressure.face_coefficients(state.density, grid, boundaries, out=fws.beta)
-    _pressure.pressure_face_acceleration(state.pressure, fws.beta, grid, boundaries, out=ws.face_work)
-    _pressure.centre_mean(ws.face_work, grid, out=fws.pressure_acceleration)
-    acceleration = fws.advection + fws.viscous + fws.pressure_acceleration
+    _prkernels.face_coefficients(state.density, g, nx, ny, codes, fws.beta)
+    _prkernels.pressure_face_acceleration(ws.face_work, state.pressure, g, fws.beta, nx, ny, spacing, codes,
+                                          mean_gradient)
+    _prkernels.centre_mean(ws.face_work, nx, ny, fws.pressure_acceleration)
+    acceleration = ws.acceleration
+    _ckernels.sum_three(fws.advection, fws.viscous, fws.pressure_acceleration, acceleration)
     paper_force, paper_torque = _particles.fluid_force(coverage, particles, acceleration)
     if timer is not None:
         timer.lap("force")
@@ -807,11 +876,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         particles.angular_velocity[...] = particles_result.angular_velocity
         ws.previous_acceleration[...] = (particles.velocity - start_particles.velocity) / dt
         ws.previous_angular_acceleration[...] = (particles.angular_velocity - start_particles.angular_velocity) / dt
-    old_fraction = fraction.copy()  # α at step n
+    old_fraction = ws.old_fraction_cells  # α at step n
+    old_fraction[...] = fraction
     # the body part of u^{n+1}: the end-of-step velocity at the step-n positions
     _rigid_field(coverage, particles_for_old_positions(start_particles, particles), ws.rigid_trial)
-    body_part_old = ws.rigid_trial[interior].copy()
-    fluid_part = state.velocity[interior] - body_part_old
     moved = bool(mobile.any())
     if moved:
         _keep_coverage(coverage, ws)
@@ -821,19 +889,12 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     fws.ghosts.scalar.fill(state.viscosity)
     _particles.volume_fraction(coverage, out=ws.fraction)
     _rigid_field(coverage, particles, ws.rigid)
-    new_fraction = ws.fraction
-    with np.errstate(divide="ignore", invalid="ignore"):
-        keep = np.where(old_fraction < 1.0, (1.0 - new_fraction) / (1.0 - old_fraction), 0.0)
-    keep = np.minimum(keep, 1.0)
-    uncovered = np.maximum(old_fraction - new_fraction, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        old_rigid_velocity = np.where(old_fraction > 0.0, body_part_old / np.where(old_fraction > 0, old_fraction, 1.0), 0.0)
-    new_fluid_part = fluid_part * keep + uncovered * old_rigid_velocity
-    state.velocity[interior] = ws.rigid[interior] + new_fluid_part
+    # u ← α'R' + φ keep + max(0, α − α') R, and the momentum it creates in swept cells (fused kernel)
+    _ckernels.mobile_geometry_update(state.velocity, ws.rigid_trial, ws.rigid, old_fraction, ws.fraction,
+                                     rho_f * grid.cell_volume / dt, g, nx, ny, ws.momentum_change)
     ws.swept_active = moved
     if moved:
-        _swept_cell_exchange(coverage, ws, (new_fluid_part - fluid_part) * (rho_f * grid.cell_volume / dt),
-                             particles.position - start_particles.position, grid)
+        _swept_cell_exchange(coverage, ws, ws.momentum_change, particles.position - start_particles.position, grid)
     else:
         ws.swept_force[...] = 0.0
         ws.swept_torque[...] = 0.0
@@ -882,7 +943,11 @@ def _swept_cell_exchange(coverage: _particles.Coverage, ws: ConstraintWorkspace,
 
 def _pack(particles: ParticleSet, radius: np.ndarray, mobile: np.ndarray) -> np.ndarray:
     """[v_x, v_y, R ω] of the mobile particles as one vector [m/s]."""
-    return np.column_stack([particles.velocity[mobile], radius[mobile] * particles.angular_velocity[mobile]]).ravel()
+    velocity = particles.velocity[mobile]
+    out = np.empty((velocity.shape[0], 3))
+    out[:, :2] = velocity
+    out[:, 2] = radius[mobile] * particles.angular_velocity[mobile]
+    return out.ravel()
 
 
 def _unpack(x: np.ndarray, particles: ParticleSet, radius: np.ndarray, mobile: np.ndarray) -> None:
