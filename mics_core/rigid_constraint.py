@@ -393,21 +393,6 @@ class ContinuousWallShear:
         return self.increment
 
 
-def _centre_pressure_acceleration(face_acceleration: np.ndarray, face_fluid: np.ndarray, fraction: np.ndarray,
-                                  out: np.ndarray) -> np.ndarray:
-    """Centre value of the fluid-part pressure acceleration [m/s²]: for each axis the mean over the cell's two
-    faces of a_f · min(1 − α_f, 1 − α_c) (a_f = (−δp/δx + G)/ρ_f on the face)."""
-    nx, ny = fraction.shape
-    open_cell = 1.0 - fraction
-    low = face_acceleration[0, :nx, :ny] * np.minimum(face_fluid[0, :nx, :ny], open_cell)
-    high = face_acceleration[0, 1:nx + 1, :ny] * np.minimum(face_fluid[0, 1:nx + 1, :ny], open_cell)
-    out[0] = 0.5 * (low + high)
-    low = face_acceleration[1, :nx, :ny] * np.minimum(face_fluid[1, :nx, :ny], open_cell)
-    high = face_acceleration[1, :nx, 1:ny + 1] * np.minimum(face_fluid[1, :nx, 1:ny + 1], open_cell)
-    out[1] = 0.5 * (low + high)
-    return out
-
-
 def _face_fluid_fraction(fraction: np.ndarray, periodic: tuple[bool, bool], out: np.ndarray) -> np.ndarray:
     """1 − α_f on every face, α_f = ½(α_L + α_R) (the rigid-motion face rule); boundary faces of non-periodic
     axes 1 (their normal velocity belongs to the boundary condition)."""
