@@ -17,7 +17,9 @@ Grid convergence (Roache 1994/1998; Celik et al. 2008, J. Fluids Eng. 130, 07800
 three finest resolutions N₁ > N₂ > N₃ (h ∝ 1/N), r₂₁ = N₁/N₂, r₃₂ = N₂/N₃, ε₂₁ = φ₂ − φ₁,
 ε₃₂ = φ₃ − φ₂:
 
-* ε₃₂/ε₂₁ < 0 oscillatory; ε₃₂ = 0 undetermined: reported as such, no p, φ_ext or GCI.
+* ε₃₂/ε₂₁ < 0 oscillatory; ε₃₂ = 0 undetermined: reported as such, no p, φ_ext or GCI. For oscillatory
+  convergence the band ``oscillation_half_range`` = ½(max − min) of the three values is given instead (the
+  uncertainty estimate of Stern et al. 2001, J. Fluids Eng. 123, 793, for oscillatory convergence).
 * same sign: with φ_k = φ* + C h_kᵖ, ε₃₂/ε₂₁ = r₂₁ᵖ (r₃₂ᵖ − 1)/(r₂₁ᵖ − 1), which rises
   monotonically from ln r₃₂/ln r₂₁ (p → 0) without bound, so a positive observed order exists iff
   ε₃₂/ε₂₁ > ln r₃₂/ln r₂₁ (= 1 for a constant refinement ratio); otherwise the sequence is
@@ -222,7 +224,8 @@ def grid_convergence(resolutions: Sequence[float], values: Sequence[float],
     order used in the GCI. Returns a dict with the three resolutions and values used,
     ``convergence`` (monotone | oscillatory | divergent | undetermined | insufficient | incomplete |
     exact), ``observed_order``, ``extrapolated``, ``gci_order`` (the order the GCI used),
-    ``gci_fine`` (relative) and ``uncertainty_fine`` (absolute, φ's unit).
+    ``gci_fine`` (relative) and ``uncertainty_fine`` (absolute, φ's unit); for oscillatory convergence
+    ``oscillation_half_range`` ½(max − min) of the three values (absolute), NaN otherwise.
     """
     from scipy.optimize import brentq
 
@@ -230,7 +233,8 @@ def grid_convergence(resolutions: Sequence[float], values: Sequence[float],
     out: dict[str, Any] = {"resolution_fine": math.nan, "resolution_medium": math.nan, "resolution_coarse": math.nan,
                            "value_fine": math.nan, "value_medium": math.nan, "value_coarse": math.nan,
                            "convergence": "insufficient", "observed_order": math.nan, "extrapolated": math.nan,
-                           "gci_order": math.nan, "gci_fine": math.nan, "uncertainty_fine": math.nan}
+                           "gci_order": math.nan, "gci_fine": math.nan, "uncertainty_fine": math.nan,
+                           "oscillation_half_range": math.nan}
     if len({n for n, _ in pairs}) < 3 or len(pairs) < 3:
         return out
     (n1, f1), (n2, f2), (n3, f3) = pairs[:3]
@@ -253,6 +257,7 @@ def grid_convergence(resolutions: Sequence[float], values: Sequence[float],
     ratio = e32 / e21
     if ratio < 0.0:
         out["convergence"] = "oscillatory"
+        out["oscillation_half_range"] = 0.5 * (max(f1, f2, f3) - min(f1, f2, f3))
         return out
     threshold = math.log(r32) / math.log(r21)
     if ratio <= threshold:

@@ -174,6 +174,8 @@ THRESHOLD_CONVERGENCE_COLUMNS = {
     "gci_fine": ("float64", "1", "grid convergence index of the finest grid (relative, safety factor 1.25)"),
     "uncertainty_fine": ("float64", "1", "GCI x |value_fine| (absolute)"),
     "bracket_width_fine": ("float64", "1", "width of the finest grid's bracket, in the same unit: compare with the GCI band"),
+    "oscillation_half_range": ("float64", "1", "oscillatory convergence: 1/2 (max - min) of the three values (Stern et al. 2001), "
+                               "the uncertainty band when no GCI exists"),
 }
 
 

@@ -129,7 +129,9 @@ def test_grid_convergence_formulas():
     estimate = extract.grid_convergence(n, 2.0 + 3.0 / n**1.5)
     assert estimate["observed_order"] == pytest.approx(1.5, rel=1e-6)
     assert estimate["resolution_coarse"] == 12.0
-    assert extract.grid_convergence([8, 16, 32], [1.0, 1.2, 1.1])["convergence"] == "oscillatory"
+    oscillatory = extract.grid_convergence([8, 16, 32], [1.0, 1.2, 1.1])
+    assert oscillatory["convergence"] == "oscillatory" and math.isnan(oscillatory["gci_fine"])
+    assert oscillatory["oscillation_half_range"] == pytest.approx(0.1, rel=1e-12)
     assert extract.grid_convergence([8, 16, 32], [1.0, 1.1, 1.3])["convergence"] == "divergent"
     assert extract.grid_convergence([8, 16], [1.0, 1.1])["convergence"] == "insufficient"
 

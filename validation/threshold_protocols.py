@@ -77,6 +77,12 @@ def convergence_table(tables: Path) -> None:
     if frame is None or not len(frame):
         return
     for _, row in frame.iterrows():
+        if row["convergence"] == "oscillatory":
+            print(f"Grid convergence of {row['quantity']} ({group(row['group'])}): oscillatory (no order, no GCI); values "
+                  f"{row['value_coarse']:.4g} / {row['value_medium']:.4g} / {row['value_fine']:.4g} at {row['resolution_coarse']:g} / "
+                  f"{row['resolution_medium']:g} / {row['resolution_fine']:g} cells per d, oscillation band ± "
+                  f"{row.get('oscillation_half_range', float('nan')):.3g}; the finest bracket is {row['bracket_width_fine']:.3g} wide.\n")
+            continue
         print(f"Richardson/GCI of {row['quantity']} ({group(row['group'])}): {row['convergence']}, observed order "
               f"{row['observed_order']:.3g}, extrapolated {row['extrapolated']:.4g}, GCI (finest) {100 * row['gci_fine']:.3g} % "
               f"= ± {row['uncertainty_fine']:.3g}; the finest bracket is {row['bracket_width_fine']:.3g} wide.\n")
