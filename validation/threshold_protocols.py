@@ -23,7 +23,8 @@ from pathlib import Path
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES = ("threshold", "threshold_window", "held_moment_release", "threshold_convergence", "threshold_convergence_window10",
+STUDIES = ("threshold", "threshold_window", "held_moment_release", "threshold_convergence", "threshold_convergence_24",
+           "threshold_convergence_window10",
            "threshold_ramp", "threshold_waves", "shields_curve")
 
 
@@ -102,6 +103,30 @@ def release_table(tables: Path) -> None:
     print()
 
 
+def combined_convergence() -> None:
+    """The held-moment θ_c over 6–24 cells per d from threshold_convergence and threshold_convergence_24: Richardson
+    on the three finest, with the GCI's order capped at the formal first order of the force (docs/method.md §8a)."""
+    from mics_study import extract
+
+    values = {}
+    for study in ("threshold_convergence", "threshold_convergence_24"):
+        frame = read(ROOT / "runs" / study / "tables", "threshold_search")
+        if frame is None:
+            continue
+        for _, row in frame[frame["status"] == "converged"].iterrows():
+            cells = json.loads(row["group"]).get("cells_per_diameter", 24 if study.endswith("24") else None)
+            values[float(cells)] = float(row["critical_shields_interpolated"])
+    if len(values) < 3:
+        return
+    cells = sorted(values)
+    result = extract.grid_convergence(cells, [values[n] for n in cells], formal_order=1.0)
+    listed = " / ".join(f"{values[n]:.5g}" for n in cells)
+    print(f"Held-moment θ_c at {' / '.join(f'{n:g}' for n in cells)} cells per d: {listed}. Three finest "
+          f"({result['resolution_coarse']:g} / {result['resolution_medium']:g} / {result['resolution_fine']:g}): "
+          f"{result['convergence']}, observed order {result['observed_order']:.3g}, extrapolated {result['extrapolated']:.5g}, "
+          f"GCI (finest, order capped at 1) {100 * result['gci_fine']:.2g} % = ± {result['uncertainty_fine']:.2g}.\n")
+
+
 def ramp_table(tables: Path) -> None:
     print("### Ramp: θ at onset against the ramp rate (studies/threshold_ramp.yaml)\n")
     summary = read(tables, "summary")
@@ -169,6 +194,7 @@ def main() -> int:
     titles = {"threshold": "Main job: hold_release held-moment θ_c of two grains (studies/threshold.yaml)",
               "threshold_window": "Leaving the pocket within the release window W, D_gr = 2.45 (studies/threshold_window.yaml)",
               "threshold_convergence": "Held-moment θ_c at 6, 8, 12, 16 cells per d, D_gr = 2.45 (studies/threshold_convergence.yaml)",
+              "threshold_convergence_24": "Held-moment θ_c at 24 cells per d (studies/threshold_convergence_24.yaml)",
               "threshold_convergence_window10": "Leaving within W = 10 √(d/g) at 6, 8, 12, 16 cells per d, D_gr = 2.45 "
                                                 "(studies/threshold_convergence_window10.yaml)",
               "threshold_waves": "Critical wave amplitude a per period T, mean r = 0.03, horizon 60 √(d/g) (studies/threshold_waves.yaml)",
@@ -184,6 +210,8 @@ def main() -> int:
             search_table(tables, titles[study])
         if study.startswith("threshold_convergence"):
             convergence_table(tables)
+        if study == "threshold_convergence_24":
+            combined_convergence()
     shields_figure(ROOT / "docs" / "validation" / "shields_curve.png")
     print("Figure: `docs/validation/shields_curve.png`.\n")
     return 0
