@@ -358,6 +358,62 @@ def _is_zero(x, n):
 
 
 @njit(cache=True)
+def _initial_residual(rhs, x, r, n, n0, n1, neighbour, weight, diagonal):
+    """Bi-CGSTAB start: r = rhs − M x (r = rhs for a zero guess, skipping M x); returns ‖r‖₂."""
+    if _is_zero(x, n):
+        for c in range(n):
+            r[c] = rhs[c]
+    else:
+        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
+    return np.sqrt(_dot(r, r, n))
+
+
+@njit(cache=True)
+def _restart(r, rhat, p, v, n):
+    """Bi-CGSTAB (re)start from the current residual: r̂ = r, p = v = 0; returns ρ = r̂ · r."""
+    rho = 0.0
+    for c in range(n):
+        rhat[c] = r[c]
+        p[c] = 0.0
+        v[c] = 0.0
+        rho += rhat[c] * r[c]
+    return rho
+
+
+@njit(cache=True)
+def _search_direction(r, p, v, beta, omega, n):
+    """p ← r + β (p − ω v)."""
+    for c in range(n):
+        p[c] = r[c] + beta * (p[c] - omega * v[c])
+
+
+@njit(cache=True)
+def _first_half_update(x, y, r, v, s, alpha, n):
+    """x ← x + α y, s = r − α v; returns ‖s‖₂ (the products fused with the updates, in ascending index)."""
+    ss = 0.0
+    for c in range(n):
+        x[c] += alpha * y[c]
+        sc = r[c] - alpha * v[c]
+        s[c] = sc
+        ss += sc * sc
+    return np.sqrt(ss)
+
+
+@njit(cache=True)
+def _second_half_update(x, z, s, t, r, rhat, omega, n):
+    """x ← x + ω z, r = s − ω t; returns (‖r‖₂, ρ = r̂ · r), accumulated in ascending index."""
+    rr = 0.0
+    rho = 0.0
+    for c in range(n):
+        x[c] += omega * z[c]
+        rc = s[c] - omega * t[c]
+        r[c] = rc
+        rr += rc * rc
+        rho += rhat[c] * rc
+    return np.sqrt(rr), rho
+
+
+@njit(cache=True)
 def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, two_colour, neighbour, weight,
              diagonal, parent, inverse, x_all, rhs_all, sweeps, work, true_residual):
     """Right-preconditioned Bi-CGSTAB (van der Vorst 1992) for M x = rhs on the finest level.
@@ -402,20 +458,10 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
         for c in range(n):
             x[c] = 0.0
         return 0, 0.0
-    if _is_zero(x, n):
-        for c in range(n):
-            r[c] = rhs[c]
-    else:
-        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
-    norm_r = np.sqrt(_dot(r, r, n))
+    norm_r = _initial_residual(rhs, x, r, n, n0, n1, neighbour, weight, diagonal)
     if norm_r <= tolerance * norm_b:
         return 0, norm_r / norm_b
-    rho = 0.0
-    for c in range(n):
-        rhat[c] = r[c]
-        p[c] = 0.0
-        v[c] = 0.0
-        rho += rhat[c] * r[c]
+    rho = _restart(r, rhat, p, v, n)
     rho_old = 1.0
     alpha = 1.0
     omega = 1.0
@@ -423,17 +469,11 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
     while iterations < max_iterations:
         iterations += 1
         if rho == 0.0:  # breakdown: restart from the current residual
-            for c in range(n):
-                rhat[c] = r[c]
-                p[c] = 0.0
-                v[c] = 0.0
-            rho = _dot(rhat, r, n)
+            rho = _restart(r, rhat, p, v, n)
             rho_old, alpha, omega = 1.0, 1.0, 1.0
             if rho == 0.0:
                 break
-        beta_ = (rho / rho_old) * (alpha / omega)
-        for c in range(n):
-            p[c] = r[c] + beta_ * (p[c] - omega * v[c])
+        _search_direction(r, p, v, (rho / rho_old) * (alpha / omega), omega, n)
         precondition(kind, p, y, level_offset, level_dims, two_colour, neighbour, weight, diagonal, parent, inverse,
                      x_all, rhs_all, sweeps)
         apply_operator(y, v, 0, n0, n1, neighbour, weight, diagonal)
@@ -441,13 +481,7 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
         if denominator == 0.0:
             break
         alpha = rho / denominator
-        ss = 0.0
-        for c in range(n):
-            x[c] += alpha * y[c]
-            sc = r[c] - alpha * v[c]
-            s[c] = sc
-            ss += sc * sc
-        norm_s = np.sqrt(ss)
+        norm_s = _first_half_update(x, y, r, v, s, alpha, n)
         if norm_s <= tolerance * norm_b:
             for c in range(n):
                 r[c] = s[c]
@@ -464,16 +498,8 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
         if tt == 0.0:
             break
         omega = ts / tt
-        rr = 0.0
         rho_old = rho
-        rho = 0.0
-        for c in range(n):
-            x[c] += omega * z[c]
-            rc = s[c] - omega * t[c]
-            r[c] = rc
-            rr += rc * rc
-            rho += rhat[c] * rc
-        norm_r = np.sqrt(rr)
+        norm_r, rho = _second_half_update(x, z, s, t, r, rhat, omega, n)
         if norm_r <= tolerance * norm_b:
             break
         if omega == 0.0:
@@ -756,20 +782,10 @@ def bicgstab_factored(rhs, x, tolerance, max_iterations, n0, n1, neighbour, weig
         for c in range(n):
             x[c] = 0.0
         return 0, 0.0
-    if _is_zero(x, n):
-        for c in range(n):
-            r[c] = rhs[c]
-    else:
-        residual(x, rhs, r, 0, n0, n1, neighbour, weight, diagonal)
-    norm_r = np.sqrt(_dot(r, r, n))
+    norm_r = _initial_residual(rhs, x, r, n, n0, n1, neighbour, weight, diagonal)
     if norm_r <= tolerance * norm_b:
         return 0, norm_r / norm_b
-    rho = 0.0
-    for c in range(n):
-        rhat[c] = r[c]
-        p[c] = 0.0
-        v[c] = 0.0
-        rho += rhat[c] * r[c]
+    rho = _restart(r, rhat, p, v, n)
     rho_old = 1.0
     alpha = 1.0
     omega = 1.0
@@ -777,17 +793,11 @@ def bicgstab_factored(rhs, x, tolerance, max_iterations, n0, n1, neighbour, weig
     while iterations < max_iterations:
         iterations += 1
         if rho == 0.0:  # breakdown: restart from the current residual
-            for c in range(n):
-                rhat[c] = r[c]
-                p[c] = 0.0
-                v[c] = 0.0
-            rho = _dot(rhat, r, n)
+            rho = _restart(r, rhat, p, v, n)
             rho_old, alpha, omega = 1.0, 1.0, 1.0
             if rho == 0.0:
                 break
-        beta_ = (rho / rho_old) * (alpha / omega)
-        for c in range(n):
-            p[c] = r[c] + beta_ * (p[c] - omega * v[c])
+        _search_direction(r, p, v, (rho / rho_old) * (alpha / omega), omega, n)
         factored_precondition(p, y, singular, gauge, permutation, lower_start, lower_index, lower_value,
                               ldl_diagonal, factor_work)
         apply_operator(y, v, 0, n0, n1, neighbour, weight, diagonal)
@@ -795,13 +805,7 @@ def bicgstab_factored(rhs, x, tolerance, max_iterations, n0, n1, neighbour, weig
         if denominator == 0.0:
             break
         alpha = rho / denominator
-        ss = 0.0
-        for c in range(n):
-            x[c] += alpha * y[c]
-            sc = r[c] - alpha * v[c]
-            s[c] = sc
-            ss += sc * sc
-        norm_s = np.sqrt(ss)
+        norm_s = _first_half_update(x, y, r, v, s, alpha, n)
         if norm_s <= tolerance * norm_b:
             for c in range(n):
                 r[c] = s[c]
@@ -818,16 +822,8 @@ def bicgstab_factored(rhs, x, tolerance, max_iterations, n0, n1, neighbour, weig
         if tt == 0.0:
             break
         omega = ts / tt
-        rr = 0.0
         rho_old = rho
-        rho = 0.0
-        for c in range(n):
-            x[c] += omega * z[c]
-            rc = s[c] - omega * t[c]
-            r[c] = rc
-            rr += rc * rc
-            rho += rhat[c] * rc
-        norm_r = np.sqrt(rr)
+        norm_r, rho = _second_half_update(x, z, s, t, r, rhat, omega, n)
         if norm_r <= tolerance * norm_b:
             break
         if omega == 0.0:
