@@ -64,11 +64,10 @@ def held_force_density(advection, viscous_force, pressure_centre, friction_densi
 
 
 @njit(cache=True)
-def held_centre_update(face_acceleration, face_fluid, fraction, predicted, dt, g, nx, ny, centre, velocity):
-    """Centres of the held step (step 2 of the constrained coupling) and its geometry update (step 5) with nothing
-    moving: per axis a, ``centre`` = ½(a_low · min(1 − α_low face, 1 − α_c) + a_high · min(…)), then
-    u_c = u*_c + Δt centre in a cell that is not fully covered, 0 in a fully covered one (the rigid velocity of a
-    fixed body). Writes the interior of the padded ``velocity`` (ghosts untouched) and ``centre``."""
+def centre_acceleration(face_acceleration, face_fluid, fraction, nx, ny, centre):
+    """Centre value of the fluid-part pressure acceleration [m/s²]: per axis a, ``centre`` =
+    ½(a_low · min(1 − α_low face, 1 − α_c) + a_high · min(1 − α_high face, 1 − α_c)), a_f = (−δp/δx + G)/ρ_f on the
+    face (``face_acceleration``), 1 − α_f = ``face_fluid``, α_c = ``fraction``."""
     for i in range(nx):
         for j in range(ny):
             open_cell = 1.0 - fraction[i, j]
@@ -78,6 +77,15 @@ def held_centre_update(face_acceleration, face_fluid, fraction, predicted, dt, g
             low = face_acceleration[1, i, j] * min(face_fluid[1, i, j], open_cell)
             high = face_acceleration[1, i, j + 1] * min(face_fluid[1, i, j + 1], open_cell)
             centre[1, i, j] = 0.5 * (low + high)
+
+
+@njit(cache=True)
+def held_centre_update(face_acceleration, face_fluid, fraction, predicted, dt, g, nx, ny, centre, velocity):
+    """Centres of the held step (step 2 of the constrained coupling) and its geometry update (step 5) with nothing
+    moving: per axis a, ``centre`` = ½(a_low · min(1 − α_low face, 1 − α_c) + a_high · min(…)), then
+    u_c = u*_c + Δt centre in a cell that is not fully covered, 0 in a fully covered one (the rigid velocity of a
+    fixed body). Writes the interior of the padded ``velocity`` (ghosts untouched) and ``centre``."""
+    centre_acceleration(face_acceleration, face_fluid, fraction, nx, ny, centre)
     for a in range(2):
         for i in range(nx):
             for j in range(ny):
@@ -295,15 +303,7 @@ def shift_faces(face_velocity, new_faces, old_faces):
 def mobile_centre_update(face_acceleration, face_fluid, fraction, predicted, dt, g, nx, ny, centre, velocity):
     """Centres of the general step (step 2): ``centre`` as :func:`held_centre_update`, u_c = u*_c + Δt centre in
     every cell. Writes the interior of the padded ``velocity`` (ghosts untouched) and ``centre``."""
-    for i in range(nx):
-        for j in range(ny):
-            open_cell = 1.0 - fraction[i, j]
-            low = face_acceleration[0, i, j] * min(face_fluid[0, i, j], open_cell)
-            high = face_acceleration[0, i + 1, j] * min(face_fluid[0, i + 1, j], open_cell)
-            centre[0, i, j] = 0.5 * (low + high)
-            low = face_acceleration[1, i, j] * min(face_fluid[1, i, j], open_cell)
-            high = face_acceleration[1, i, j + 1] * min(face_fluid[1, i, j + 1], open_cell)
-            centre[1, i, j] = 0.5 * (low + high)
+    centre_acceleration(face_acceleration, face_fluid, fraction, nx, ny, centre)
     for a in range(2):
         for i in range(nx):
             for j in range(ny):
