@@ -20,6 +20,21 @@ from .particle_kernels import neighbour_index
 
 
 @njit(cache=True)
+def _fluid_increment(a, i, j, al, advection, viscous, density, rho_f, dt, g):
+    """Component a of interior cell (i, j): the viscous force density ∇·τ = V ρ_c [N/m³] and the fluid part's
+    increment (1 − α_c) Δt (A + ∇·τ/ρ_f) [m/s] (α_c = ``al``), shared by the held and general predictors."""
+    vf = viscous[a, i, j] * density[g + i, g + j]
+    return vf, ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
+
+
+@njit(cache=True)
+def _friction_density(friction, al, rho_f, dt):
+    """Wall-friction force density ρ_f Δu_wall/(Δt α_c) [N/m³] of a velocity increment ``friction`` [m/s]; 0 where
+    the cell is open (α_c = 0)."""
+    return rho_f * friction / (dt * al) if al > 0.0 else 0.0
+
+
+@njit(cache=True)
 def held_predictor(velocity, advection, viscous, density, fraction, friction_factor, inside, rigid, rho_f, dt,
                    g, nx, ny, predicted, viscous_force, friction_density):
     """Predictor on the fluid part, wall shear included, for fixed bodies (module docstring of
@@ -39,15 +54,11 @@ def held_predictor(velocity, advection, viscous, density, fraction, friction_fac
             for j in range(ny):
                 al = fraction[i, j]
                 u = velocity[a, g + i, g + j]
-                vf = viscous[a, i, j] * density[g + i, g + j]
+                vf, increment = _fluid_increment(a, i, j, al, advection, viscous, density, rho_f, dt, g)
                 viscous_force[a, i, j] = vf
-                increment = ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
                 friction = (friction_factor[i, j] * (u - 0.0)) * inside[i, j]
                 increment = increment + friction
-                if al > 0.0:
-                    friction_density[a, i, j] = rho_f * friction / (dt * al)
-                else:
-                    friction_density[a, i, j] = 0.0
+                friction_density[a, i, j] = _friction_density(friction, al, rho_f, dt)
                 r = rigid[a, i, j]
                 predicted[a, g + i, g + j] = ((u + increment) + r) - r
 
@@ -238,9 +249,8 @@ def held_predictor_increment(velocity, advection, viscous, density, fraction, fr
             for j in range(ny):
                 al = fraction[i, j]
                 u = velocity[a, g + i, g + j]
-                vf = viscous[a, i, j] * density[g + i, g + j]
+                vf, increment = _fluid_increment(a, i, j, al, advection, viscous, density, rho_f, dt, g)
                 viscous_force[a, i, j] = vf
-                increment = ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
                 increment = increment + friction_increment[a, i, j]
                 r = rigid[a, i, j]
                 predicted[a, g + i, g + j] = ((u + increment) + r) - r
@@ -266,17 +276,13 @@ def mobile_predictor_parts(velocity, advection, viscous, density, fraction, fric
                 al = fraction[i, j]
                 u = velocity[a, g + i, g + j]
                 u_n[a, i, j] = u
-                vf = viscous[a, i, j] * density[g + i, g + j]
+                vf, increment = _fluid_increment(a, i, j, al, advection, viscous, density, rho_f, dt, g)
                 viscous_force[a, i, j] = vf
-                increment = ((1.0 - al) * dt) * (advection[a, i, j] + vf / rho_f)
                 chi = inside[i, j]
                 body = rigid[a, g + i, g + j] / al if chi != 0.0 else 0.0
                 friction = (friction_factor[i, j] * (u - body)) * chi
                 fluid_increment[a, i, j] = increment + friction
-                if al > 0.0:
-                    friction_density[a, i, j] = rho_f * friction / (dt * al)
-                else:
-                    friction_density[a, i, j] = 0.0
+                friction_density[a, i, j] = _friction_density(friction, al, rho_f, dt)
 
 
 @njit(cache=True)
