@@ -55,6 +55,17 @@ def finite_volume_matrix(hierarchy: Hierarchy, cells: int) -> sparse.csc_matrix:
     return sparse.csc_matrix((values[keep], (rows[keep], columns[keep])), shape=(cells, cells))
 
 
+def _gauged_solve(kernel, factorization, rhs: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``kernel(*factors, rhs, work, out)`` with the singular operator's gauge: the dropped equation's right-hand side
+    set to 0 before, the mean removed after (shared by the two factorisations' ``solve``)."""
+    if factorization.singular:
+        rhs[factorization.gauge] = 0.0
+    kernel(*factorization.factors, rhs, factorization.work, out)
+    if factorization.singular:
+        lk.remove_mean(out, factorization.cells)
+    return out
+
+
 class DirectPoissonSolver:
     """LU factorisation of the finest-level operator M (module docstring), built once.
 
@@ -103,12 +114,7 @@ class DirectPoissonSolver:
 
         ``rhs`` is left unchanged except its gauge entry, which is set to 0 (the dropped equation).
         """
-        if self.singular:
-            rhs[self.gauge] = 0.0
-        lk.triangular_solve(*self.factors, rhs, self.work, out)
-        if self.singular:
-            lk.remove_mean(out, self.cells)
-        return out
+        return _gauged_solve(lk.triangular_solve, self, rhs, out)
 
 
 class SymmetricFactorization:
@@ -217,9 +223,4 @@ class SymmetricFactorization:
 
         ``rhs`` is left unchanged except its gauge entry, which is set to 0 (the dropped equation).
         """
-        if self.singular:
-            rhs[self.gauge] = 0.0
-        lk.ldl_solve(*self.factors, rhs, self.work, out)
-        if self.singular:
-            lk.remove_mean(out, self.cells)
-        return out
+        return _gauged_solve(lk.ldl_solve, self, rhs, out)
