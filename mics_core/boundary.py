@@ -160,6 +160,12 @@ class BoundaryConditions:
         """True if ``axis`` is periodic."""
         return self.x_low.kind is BoundaryKind.PERIODIC if axis == 0 else self.y_low.kind is BoundaryKind.PERIODIC
 
+    @property
+    def kinds(self) -> tuple[tuple[BoundaryKind, InletProfile], ...]:
+        """(kind, inlet profile) of the four sides: what the discrete operators and the ghost plans depend on. The
+        boundary *data* — the pressure drop, wall and inlet speeds — may change with time (:mod:`mics_core.forcing`)."""
+        return tuple((side.kind, side.inlet_profile) for side in (self.x_low, self.x_high, self.y_low, self.y_high))
+
     def with_pressure_drop(self, pressure_drop_x: float, pressure_drop_y: float = 0.0) -> "BoundaryConditions":
         """A copy with another mean pressure drop [Pa]."""
         return BoundaryConditions(self.x_low, self.x_high, self.y_low, self.y_high, (pressure_drop_x, pressure_drop_y))

@@ -423,8 +423,9 @@ class HoldCache:
     particles never move, so the step-n geometry — α_c, the face fractions, the rigid field, the wall-shear factor and
     mask, β̃ and its floored copy, the mixture β of eq. (15), and the multigrid operator built from β̃ — is the same
     every step. It is rebuilt whenever :meth:`matches` fails: other positions, diameters or densities, other boundary
-    conditions, fluid, Δt, face interpolation, preconditioner or coupling settings, or a mixture ρ or μ on the grid that
-    is not the one the cache was built with. The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its
+    kinds, fluid, Δt, face interpolation, preconditioner or coupling settings, or a mixture ρ or μ on the grid that
+    is not the one the cache was built with. Boundary *data* that a forcing schedule changes every step (the mean
+    pressure drop, inlet speeds) do not rebuild it: :meth:`use_boundaries` refreshes the little that depends on them. The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its
     own (the shared one is re-discretised by every other projection), so its operator can be kept; with
     ``HeldPressureSolve.DIRECT`` (the default) that operator is also factored once (``direct``, a
     :class:`~mics_core.linear.direct.DirectPoissonSolver`), rebuilt with the cache.
@@ -487,9 +488,10 @@ class HoldCache:
         self.mixture_beta = _pressure.face_coefficients(state.density, grid, boundaries)
         self.body_force = _particles.submerged_weight(particles, rho_f, fluid.gravity)
         self.codes = _pressure.side_codes(boundaries)
-        self.mean_gradient = _pressure.mean_pressure_gradient(grid, boundaries)
+        self.kinds = boundaries.kinds
+        self.grid = grid
         self.spacing = np.array([grid.dx, grid.dy])
-        self.inlet_speed, self.inlet_parabolic = _pressure._inlet_arrays(boundaries)
+        self.use_boundaries(boundaries)
         self.cubic = settings.face_interpolation is FaceInterpolation.CUBIC
         self.pressure_workspace = _pressure.PressureWorkspace(grid, boundaries, settings.pressure.preconditioner)
         self.operator_ready = False  # the own workspace's operator is built by the first projection
@@ -505,10 +507,16 @@ class HoldCache:
         self.friction_density = np.zeros((2, nx, ny))
         self.acceleration = np.zeros((2, nx, ny))
 
+    def use_boundaries(self, boundaries: BoundaryConditions) -> None:
+        """Take this step's boundary data (same kinds): the mean pressure gradient ΔP/L and the inlet speeds."""
+        self.boundaries = boundaries
+        self.mean_gradient = _pressure.mean_pressure_gradient(self.grid, boundaries)
+        self.inlet_speed, self.inlet_parabolic = _pressure._inlet_arrays(boundaries)
+
     def matches(self, state: FlowState, particles: ParticleSet, boundaries: BoundaryConditions, fluid: FluidProperties,
                 settings: SolverSettings, coupling: CouplingSettings) -> bool:
-        """Whether the cached geometry is that of this step (class docstring)."""
-        return ((boundaries is self.boundaries or boundaries == self.boundaries)
+        """Whether the cached geometry is that of this step (class docstring; boundary data may differ)."""
+        return ((boundaries is self.boundaries or boundaries.kinds == self.kinds)
                 and settings.time_step == self.time_step
                 and settings.face_interpolation is self.face_interpolation
                 and settings.pressure.preconditioner is self.preconditioner
@@ -542,6 +550,8 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     cache = ws.hold
     if cache is None or not cache.matches(state, particles, boundaries, fluid, settings, coupling):
         cache = ws.hold = HoldCache(state, particles, grid, boundaries, fluid, settings, coverage, coupling)
+    elif boundaries is not cache.boundaries:  # a forcing schedule: new data, same kinds
+        cache.use_boundaries(boundaries)
     dt = settings.time_step
     rho_f = fluid.density
     g, nx, ny = GHOST, grid.nx, grid.ny

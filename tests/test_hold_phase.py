@@ -118,6 +118,31 @@ def test_hold_cache_follows_a_moved_fixed_particle():
     assert fast.workspace.constraint.hold is not first_cache
 
 
+def test_hold_cache_is_kept_through_a_changing_pressure_drop_and_matches_the_general_step():
+    """A wave ΔP(t) (hold_oscillatory) changes the boundary data every step but not their kinds: the cached geometry
+    and the LU stay (built once), only ΔP/L is refreshed, and flow and forces are still the general step's bit for bit
+    (ITERATIVE) — and DIRECT keeps its one factorisation."""
+    from mics_core.forcing import Sinusoid
+
+    wave = Forcing(pressure_drop_x=Sinusoid(mean=SETUP.pressure_drop, amplitude=0.5 * SETUP.pressure_drop,
+                                            period=37.3 * SETUP.time_step))
+    fast, general, direct = _held_run(True), _held_run(False), _held_run(True, HeldPressureSolve.DIRECT)
+    for run in (fast, general, direct):
+        run.forcing = wave
+    drops = set()
+    for step in range(30):
+        ra, rb = _step(fast), _step(general)
+        _step(direct)
+        _assert_same(fast, general, ra, rb)
+        drops.add(fast.workspace.constraint.hold.boundaries.pressure_drop[0])
+        if step == 0:
+            first, factorisation = fast.workspace.constraint.hold, direct.workspace.constraint.hold.direct
+    assert len(drops) == 30  # a new ΔP every step
+    assert fast.workspace.constraint.hold is first and direct.workspace.constraint.hold.direct is factorisation
+    np.testing.assert_allclose(fast.workspace.constraint.hold.mean_gradient[0],
+                               wave.pressure_drop_x(fast.state.time) / SETUP.grid.length_x, rtol=1e-14)
+
+
 def test_direct_held_pressure_solve_agrees_with_the_iterative_one_to_its_tolerance():
     """DIRECT (one exact solve by the LU of the fixed operator) against ITERATIVE (C-HSMAC, Bi-CGSTAB) over 100 held
     steps of the paper's case, and both against ITERATIVE with D₀ a thousand times tighter (I').
