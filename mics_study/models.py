@@ -23,6 +23,11 @@ _CORE_PRESSURE = PressureSettings()
 _CORE_FLUID = FluidProperties()
 
 MODEL_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
+
+ADDED_FIELD = {"case_id_omits_default": True}
+"""``json_schema_extra`` of a case field added after cases of its type were first run: at its default the field is
+left out of the hashed case document (:func:`mics_study.sweep.canonical_case_document`), so adding it keeps the id
+of every finished case — the default must be what those cases already did. Any other value enters the id."""
 """Configuration of every spec model: unknown keys are errors, values are frozen, no NaN/inf, defaults validated."""
 _MODEL_CONFIG = MODEL_CONFIG
 

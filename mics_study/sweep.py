@@ -4,7 +4,9 @@ Canonical case: the case model dumped with every default filled (JSON mode: enum
 floats canonicalised to 12 significant digits (so 0.1 + 0.2 and 0.3 name the same case; −0.0 → 0.0),
 wrapped as ``{"schema_version", "case_type", "case"}`` and serialised with sorted keys and no
 whitespace. The case id is the first 16 hex digits of its SHA-256. It is stable across key order
-and across runs, and changes when any value (or the schema version) changes.
+and across runs, and changes when any value (or the schema version) changes. A field marked
+:data:`mics_study.models.ADDED_FIELD` (added after cases of its type were first run) is left out while it
+has its default, so adding it keeps the ids — and the finished results — of existing study directories.
 """
 
 from __future__ import annotations
@@ -25,8 +27,21 @@ CASE_ID_LENGTH = 16
 
 
 def canonical_case_document(case: BaseModel, case_type: str) -> dict[str, Any]:
-    """The document a case id hashes: schema version, case type and the full canonical case."""
-    return {"schema_version": SPEC_SCHEMA_VERSION, "case_type": case_type, "case": canonicalise(case.model_dump(mode="json"))}
+    """The document a case id hashes: schema version, case type and the full canonical case (module docstring)."""
+    return {"schema_version": SPEC_SCHEMA_VERSION, "case_type": case_type,
+            "case": canonicalise(_identity_values(case, case.model_dump(mode="json")))}
+
+
+def _identity_values(model: BaseModel, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` (the JSON dump of ``model``) without the added fields that have their default, recursively."""
+    out = {}
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+        if extra.get("case_id_omits_default") and value == info.get_default(call_default_factory=True):
+            continue
+        out[name] = _identity_values(value, values[name]) if isinstance(value, BaseModel) else values[name]
+    return out
 
 
 def canonical_json(document: dict[str, Any]) -> str:

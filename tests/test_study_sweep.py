@@ -29,6 +29,33 @@ def test_case_id_is_independent_of_key_order_and_of_defaults_being_spelled_out()
     assert len(identifier(CASE)) == 16
 
 
+def test_a_field_added_later_keeps_the_ids_of_finished_cases_at_its_default():
+    """A field marked ADDED_FIELD is left out of the hashed document while it has its default, so the id is the one
+    the case had before the field existed; any other value enters the id."""
+    from pydantic import BaseModel, Field
+
+    from mics_study.models import ADDED_FIELD, MODEL_CONFIG
+
+    class Before(BaseModel):
+        model_config = MODEL_CONFIG
+        rate: float = 1.0
+
+    class After(BaseModel):
+        model_config = MODEL_CONFIG
+        rate: float = 1.0
+        tolerance: float = Field(0.002, json_schema_extra=ADDED_FIELD)
+
+    assert case_identifier(After()) == case_identifier(Before())
+    assert case_identifier(After(tolerance=0.003)) != case_identifier(Before())
+    assert case_identifier(After(rate=2.0)) == case_identifier(Before(rate=2.0))
+
+
+def test_the_default_incipient_motion_case_keeps_its_id():
+    """The id every finished study directory relies on. If this fails, a change has renamed every finished case
+    (users' studies would re-run from nothing): mark new fields ADDED_FIELD, or change the id only on purpose."""
+    assert identifier({}) == "89adce0e13c9384d"
+
+
 def test_case_id_is_stable_across_processes():
     code = ("import json,sys; from mics_study import spec; from mics_study.sweep import case_identifier;"
             "print(case_identifier(spec.IncipientMotionCaseSpec.model_validate(json.loads(sys.argv[1]))))")
