@@ -23,6 +23,17 @@ For an exponential approach P = P∞ (1 − e^{−t/τ}) (driving force P∞/τ)
 passes at t = W + τ ln(−12 τ I/(W³ tol)), I = τ² [1 − e^{−x}(1 + x)] − (W/2) τ (1 − e^{−x}), x = W/τ
 (the least-squares slope of the exponential over the window; :func:`exponential_pass_time`), which the
 tests use.
+
+**Periodic states** [choice]. A flow driven by a periodic ΔP(t) of period T settles into a periodic state, not a
+steady one. :func:`check_periodicity` compares the last period of a series with the period before it,
+
+    change = max_{t_end − T < t ≤ t_end} |q(t) − q(t − T)| / scale,
+
+q(t − T) linearly interpolated between the samples, and calls the series periodic when change ≤ tolerance. The
+scale is the series' own largest magnitude over the last period (a relative test, for the momentum P_x) or a
+given one (an absolute test in the series' unit, for a quantity such as a moment balance that may pass through
+zero). A transient decaying as e^{−t/τ} on top of a periodic state of size A is detected until its size over one
+period, ≈ A_transient (1 − e^{−T/τ}), falls below tolerance × scale.
 """
 
 from __future__ import annotations
@@ -32,7 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SteadinessCriterion", "SteadinessCheck", "check_steadiness", "exponential_pass_time"]
+__all__ = ["SteadinessCriterion", "SteadinessCheck", "check_steadiness", "exponential_pass_time", "PeriodicityCheck",
+           "check_periodicity"]
 
 
 @dataclass(frozen=True)
@@ -91,3 +103,34 @@ def exponential_pass_time(relaxation_time: float, window: float, stress_toleranc
     x = w / tau
     integral = tau**2 * (1.0 - math.exp(-x) * (1.0 + x)) - 0.5 * w * tau * (1.0 - math.exp(-x))
     return w + tau * math.log(-12.0 * tau * integral / (w**3 * stress_tolerance))
+
+
+@dataclass(frozen=True)
+class PeriodicityCheck:
+    """Outcome of :func:`check_periodicity`: ``periodic`` and the measured ``change`` [1] (NaN if the series spans
+    less than two periods)."""
+
+    periodic: bool
+    change: float
+
+
+def check_periodicity(time: np.ndarray, values: np.ndarray, period: float, tolerance: float,
+                      scale: float | None = None) -> PeriodicityCheck:
+    """Compare the last ``period`` [s] of ``values`` at ``time`` [s] with the period before (module docstring).
+
+    ``scale`` None: relative to max |values| over the last period; else absolute, in units of ``scale``.
+    """
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if not (period > 0.0 and math.isfinite(period)) or not tolerance > 0.0:
+        raise ValueError(f"periodicity test needs a positive period and tolerance, got {period} s and {tolerance}")
+    if time.size < 4 or time[-1] - time[0] < 2.0 * period * (1.0 - 1e-9):
+        return PeriodicityCheck(False, math.nan)
+    last = time > time[-1] - period
+    now = values[last]
+    before = np.interp(time[last] - period, time, values)
+    reference = float(np.max(np.abs(now))) if scale is None else float(scale)
+    if not reference > 0.0:
+        return PeriodicityCheck(False, math.inf)
+    change = float(np.max(np.abs(now - before))) / reference
+    return PeriodicityCheck(bool(change <= tolerance), change)

@@ -93,6 +93,8 @@ STATISTIC_UNITS = {
     "hold_torque_normalised": "1",
     "hold_rolling_criterion": "1",
     "hold_rolling_criterion_with_torque": "1",
+    "hold_peak_phase": "1",
+    "hold_moment_change": "1",
 }
 """Units of the statistics the core is expected to report (the onset statistics and the forcing protocol's,
 :data:`mics_core.cases.incipient_motion.PROTOCOL_STATISTICS`); other keys pass through as 'unknown'."""

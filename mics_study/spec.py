@@ -79,6 +79,9 @@ from .models import (  # noqa: F401 - re-exported
 )
 
 SPEC_SCHEMA_VERSION = 1
+
+HELD_PROTOCOLS = ("hold_release", "hold_oscillatory")
+"""Forcing protocols that hold the grain while the flow develops, then release it (docs/method.md §8d)."""
 """Version of the case/study schema; part of every case id (see :mod:`mics_study.sweep`)."""
 
 CASE_SPECS: dict[str, type[BaseModel]] = {name: entry.model for name, entry in registry.CASE_TYPES.items()}
@@ -171,13 +174,14 @@ class ThresholdSearchSpec(BaseModel):
     upper: Number = Field(gt=0, description="Upper end of the initial bracket [1]; expected to move.")
     tolerance: Number | None = Field(None, gt=0, description="Stop when the bracket is narrower than this [1, in the parameter]; null = relative_tolerance only.")
     relative_tolerance: Number | None = Field(None, gt=0, lt=1, description="Stop when the bracket is narrower than this fraction of its upper end [1] (0.02: θ_c to 2 %); null = tolerance only.")
-    horizon: Number | None = Field(None, gt=0, description="Onset counts only within this time after the forcing starts (the release for hold_release) [s]; required except for hold_release, whose release window is the horizon.")
+    horizon: Number | None = Field(None, gt=0, description="Onset counts only within this time after the forcing starts (the release for the held protocols) [s]; required except for hold_release and hold_oscillatory, whose release window is the horizon.")
     max_runs: Integer = Field(30, ge=2, description="Largest number of runs per search group [1].")
     criterion: Literal["left_pocket", "held_moment"] | None = Field(None, description=(
-        "What 'the grain moves' means [choice]; null = by protocol (hold_release: left_pocket, the released grain leaves "
-        "its pocket within the release window; otherwise onset C1 within the horizon). 'held_moment' (hold_release, "
-        "pressure_drop_ratio only): the steady moment balance of the held grain about its downstream contact, D_m ≥ 0 "
-        "at the end of the hold — the release-window-free limit (docs/method.md §8d)."))
+        "What 'the grain moves' means [choice]; null = by protocol (hold_release, hold_oscillatory: left_pocket, the "
+        "released grain leaves its pocket within the release window; otherwise onset C1 within the horizon). "
+        "'held_moment' (held protocols): the moment balance of the held grain about its downstream contact, D_m ≥ 0 "
+        "at the end of the hold (hold_oscillatory: at its largest over the last period) — the release-window-free "
+        "limit (docs/method.md §8d)."))
     method: Literal["bisection", "interpolation"] = Field("bisection", description=(
         "How the next values are chosen [choice]: 'bisection' (the bracket's midpoint) or, with criterion held_moment, "
         "'interpolation' (the root of D_m interpolated between the bracket ends, ± 0.4 × the tolerance, run side by side)."))
@@ -595,23 +599,23 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
         else:
             case = study.case
             protocol = case.forcing.protocol.value if hasattr(case, "forcing") else "impulsive"
-            if study.search.horizon is None and protocol != "hold_release":
+            held = protocol in HELD_PROTOCOLS
+            if study.search.horizon is None and not held:
                 errors.append(Problem("search.horizon", (
                     f"a search with forcing.protocol '{protocol}' needs a horizon [s]: under that forcing the flow keeps changing, "
-                    f"so 'the grain moves' only means something within a stated time (hold_release needs none: its release window is the horizon)")))
-            if study.search.criterion is not None and protocol != "hold_release":
+                    f"so 'the grain moves' only means something within a stated time (hold_release and hold_oscillatory need none: "
+                    f"their release window is the horizon)")))
+            if study.search.criterion is not None and not held:
                 errors.append(Problem("search.criterion", (
                     f"criterion '{study.search.criterion}' judges the held grain or its release: it needs case.forcing.protocol "
-                    f"'hold_release', got '{protocol}' (leave criterion out for onset within the horizon)")))
+                    f"'hold_release' or 'hold_oscillatory', got '{protocol}' (leave criterion out for onset within the horizon)")))
             if study.search.method == "interpolation" and study.search.criterion != "held_moment":
                 errors.append(Problem("search.method", "method 'interpolation' interpolates the held moment D_m: it needs "
                                       "criterion 'held_moment' (the other criteria give only moved / did not move)"))
-            if study.search.criterion == "held_moment" and study.search.parameter != "pressure_drop_ratio":
-                errors.append(Problem("search.criterion", "criterion 'held_moment' searches the pressure-drop ratio, not "
-                                      f"'{study.search.parameter}'"))
-            if study.search.parameter == "forcing.oscillation_amplitude" and protocol != "oscillatory":
-                errors.append(Problem("search.parameter", f"searching the wave amplitude needs case.forcing.protocol 'oscillatory', got '{protocol}'"))
-            if study.search.horizon is not None and case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon and protocol != "hold_release":
+            if study.search.parameter == "forcing.oscillation_amplitude" and protocol not in ("oscillatory", "hold_oscillatory"):
+                errors.append(Problem("search.parameter", "searching the wave amplitude needs case.forcing.protocol 'oscillatory' or "
+                                      f"'hold_oscillatory', got '{protocol}'"))
+            if study.search.horizon is not None and case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon and not held:
                 errors.append(Problem("search.horizon", (
                     f"the horizon {_g(study.search.horizon)} s is longer than a run lasts "
                     f"(forcing_steps × time_step = {_g(case.forcing_steps * case.time_step)} s): onset after the end of a run cannot be seen")))

@@ -77,8 +77,9 @@ SEARCH_COLUMNS = {
     "group": (STRING, "", "swept values that define the search group (JSON)"),
     "status": (STRING, "", "converged | onset_at_lower | no_onset_at_upper | failed | max_runs | non_monotone | running"),
     "parameter": (STRING, "", "the bisected parameter (pressure_drop_ratio or forcing.oscillation_amplitude)"),
-    "criterion": (STRING, "", "left_pocket (hold_release: C1 and C2 within the release window) | held_moment (hold_release: the held "
-                              "grain's steady moment balance D_m >= 0) | onset_within_horizon (C1 within the horizon)"),
+    "criterion": (STRING, "", "left_pocket (held protocols: C1 and C2 within the release window) | held_moment (the held "
+                              "grain's moment balance D_m >= 0; hold_oscillatory: its largest value over a period) | "
+                              "onset_within_horizon (C1 within the horizon)"),
     "lower": ("float64", "1", "largest value found at which the grain does not move (criterion)"),
     "upper": ("float64", "1", "smallest value found at which the grain moves"),
     "width": ("float64", "1", "upper - lower"),
@@ -87,7 +88,7 @@ SEARCH_COLUMNS = {
     "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release)"),
     "critical_shields_upper": ("float64", "1", "upper x s/(s-1) H/L"),
     "critical_shields_estimate": ("float64", "1", "midpoint x s/(s-1) H/L"),
-    "critical_ratio_interpolated": ("float64", "1", "held_moment: the ratio where D_m(r), linear between the bracket ends, is 0 (NaN otherwise)"),
+    "critical_ratio_interpolated": ("float64", "1", "held_moment: the searched value (ratio r, or wave amplitude a) where D_m, linear between the bracket ends, is 0 (NaN otherwise)"),
     "critical_shields_interpolated": ("float64", "1", "critical_ratio_interpolated x s/(s-1) H/L"),
     "protocol": (STRING, "", "forcing protocol of the group's cases"),
     "grain_size": ("float64", "1", "dimensionless grain size D_gr = d (g (s - 1)/nu^2)^(1/3)"),
@@ -96,7 +97,7 @@ SEARCH_COLUMNS = {
     "static_pivot_shields": ("float64", "1", "static pivoting grain in the steady laminar profile at D_gr (docs/method.md §9.7)"),
     "tolerance": ("float64", "1", "requested bracket width (absolute)"),
     "relative_tolerance": ("float64", "1", "requested bracket width as a fraction of the upper end"),
-    "horizon": ("float64", "s", "onset counts only within this time (NaN: the release window of hold_release)"),
+    "horizon": ("float64", "s", "onset counts only within this time (NaN: the release window of the held protocols)"),
     "runs": ("int64", "1", "runs made for this group"),
     "case_ids": (STRING, "", "case ids of the runs, in order (space separated)"),
     "message": (STRING, "", "explanation when not converged (a failed run's kind and message)"),

@@ -10,6 +10,8 @@ default, or the wave amplitude ``forcing.oscillation_amplitude`` — at which th
   moment balance** about its downstream contact tips it, D_m = D − 2 m_f/d ≥ 0 at the end of the hold (the
   statistic ``hold_rolling_criterion_with_torque``); the limit W → ∞ of ``left_pocket``. The bracket's two D_m
   values also give a linearly interpolated root (``interpolated`` in ``search.json``);
+* ``hold_oscillatory`` with ``held_moment``: the same for the periodic flow of a wave — the largest D_m of the held
+  grain over a period ≥ 0 (horizon-free: the hold runs until the flow repeats from period to period);
 * the other protocols: rolling onset C1 within ``horizon`` seconds of the forcing start (the threshold then
   depends on the horizon: under a constant ΔP the flow keeps accelerating).
 
@@ -42,7 +44,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from .extract import as_float, rolled_within
-from .spec import StudySpec
+from .spec import HELD_PROTOCOLS, StudySpec
 from .sweep import PlannedCase, combine_axes, make_case
 
 
@@ -57,7 +59,7 @@ LEFT_POCKET = "left_pocket"
 ONSET_WITHIN_HORIZON = "onset_within_horizon"
 """Criterion of the other protocols: C1 within the horizon."""
 HELD_MOMENT = "held_moment"
-"""hold_release, on request: the held grain's steady moment balance D_m ≥ 0 (no release window)."""
+"""Held protocols, on request: the held grain's moment balance D_m ≥ 0 (no release window; module docstring)."""
 BISECTION = "bisection"
 """Search method: the bracket's midpoint each round."""
 INTERPOLATION = "interpolation"
@@ -73,7 +75,7 @@ def moved(events: Mapping[str, Any], criterion: str, horizon: float | None,
         margin = as_float((statistics or {}).get(HELD_MOMENT_STATISTIC))
         if not math.isfinite(margin):
             raise ValueError(f"criterion {HELD_MOMENT}: the run reports no finite {HELD_MOMENT_STATISTIC}: only "
-                             "hold_release runs of a version that records the held moment do (a case finished by an "
+                             "hold_release (hold_oscillatory) runs of a version that records the held moment do (a case finished by an "
                              "older version: delete its case directory, or use a fresh output directory)")
         return margin >= 0.0
     t_c1, t_c2 = as_float(events.get("t_C1")), as_float(events.get("t_C2"))
@@ -210,11 +212,11 @@ def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tu
     planned = make_case(study.case, study.case_type, dict(assignment))
     case = planned.case.model_dump(mode="json") if hasattr(planned.case, "model_dump") else dict(planned.case)
     forcing = (case.get("forcing") or {}).get("protocol", "impulsive")
-    criterion = LEFT_POCKET if forcing == "hold_release" else ONSET_WITHIN_HORIZON
+    criterion = LEFT_POCKET if forcing in HELD_PROTOCOLS else ONSET_WITHIN_HORIZON
     if study.search is not None and study.search.criterion is not None:
-        if forcing != "hold_release":
-            raise ValueError(f"search.criterion '{study.search.criterion}' needs forcing.protocol 'hold_release', "
-                             f"group {dict(assignment)} has '{forcing}'")
+        if forcing not in HELD_PROTOCOLS:
+            raise ValueError(f"search.criterion '{study.search.criterion}' needs forcing.protocol 'hold_release' or "
+                             f"'hold_oscillatory', group {dict(assignment)} has '{forcing}'")
         criterion = study.search.criterion
     s = as_float(case.get("specific_gravity"))
     factor = s / (s - 1.0) * as_float(case.get("domain_height")) / as_float(case.get("domain_length")) if s > 1.0 else math.nan

@@ -14,10 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from mics_core.cases.incipient_motion import (PROTOCOL_STATISTICS, ForcingProtocol, ForcingSettings, IncipientMotionCase,
-                                              SteadinessNotReached, build, forcing_schedule, protocol_statistics,
-                                              quasi_steady_shields, run)
-from mics_core.steadiness import SteadinessCriterion, check_steadiness, exponential_pass_time
+from mics_core.cases.incipient_motion import (PROTOCOL_STATISTICS, ForcingProtocol, ForcingSettings, HoldReport,
+                                              IncipientMotionCase, SteadinessNotReached, build, forcing_schedule,
+                                              protocol_statistics, quasi_steady_shields, run)
+from mics_core.cases import incipient_diagnostics as diagnostics
+from mics_core.steadiness import SteadinessCriterion, check_periodicity, check_steadiness, exponential_pass_time
 
 # a small viscous case (D_gr ≈ 2.5) that becomes steady within a few hundred steps: 4 cells per d, H = 3 d
 TINY = IncipientMotionCase(kinematic_viscosity=1e-3, cells_per_diameter=4, domain_height=3.0, pressure_drop_ratio=0.2,
@@ -38,6 +39,8 @@ def test_each_schedule_gives_the_promised_pressure_drop():
         ForcingProtocol.RAMP: (dict(ramp_rate=0.05), lambda t: min(0.05 * t / tau, 0.2) * unit),
         ForcingProtocol.OSCILLATORY: (dict(oscillation_amplitude=0.1, oscillation_period=4.0),
                                       lambda t: (0.2 + 0.1 * math.sin(2 * math.pi * t / (4.0 * tau))) * unit),
+        ForcingProtocol.HOLD_OSCILLATORY: (dict(oscillation_amplitude=0.1, oscillation_period=4.0),
+                                           lambda t: (0.2 + 0.1 * math.sin(2 * math.pi * t / (4.0 * tau))) * unit),
     }
     for protocol, (parameters, promised) in expected.items():
         case = _with(protocol, **parameters)
@@ -45,6 +48,20 @@ def test_each_schedule_gives_the_promised_pressure_drop():
         for t in np.array([0.0, 0.5, 1.0, 2.0, 3.7, 5.0]) * tau:
             drop = schedule.pressure_drop_x(t)
             assert drop == pytest.approx(promised(t), rel=1e-12, abs=1e-12 * unit), (protocol, t)
+
+
+def test_the_wave_goes_on_in_phase_after_a_hold():
+    """hold_oscillatory: the release series' clock restarts at the release, and the wave that ran during the hold
+    (from t = 0 of the hold) continues without a jump: ΔP_release(t) = ΔP_hold(t + hold time)."""
+    case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=4.0)
+    setup = build(case)
+    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter
+    hold_time = 9.3 * setup.time_scale
+    hold = HoldReport(100, hold_time, math.nan, 0.0, 0.0, 0.0, 0.0)
+    released = forcing_schedule(case, setup, hold)
+    for t in np.array([0.0, 0.3, 1.0, 2.5]) * setup.time_scale:
+        promised = (0.2 + 0.1 * math.sin(2 * math.pi * (t + hold_time) / (4.0 * setup.time_scale))) * unit
+        assert released.pressure_drop_x(t) == pytest.approx(promised, rel=1e-12)
 
 
 def test_bad_forcing_settings_are_rejected():
@@ -89,6 +106,42 @@ def test_criterion_never_fires_on_a_ramp_or_a_drifting_oscillation_but_fires_on_
     assert not short.steady and math.isnan(short.stress_imbalance)
 
 
+# -- the periodicity test on synthetic series -------------------------------------------------------------------------
+def _first_periodic(time, values, period, tolerance, scale=None):
+    """The first whole period end at which check_periodicity passes (as the hold tests it), or None."""
+    for k in range(1, int(time[-1] / period) + 1):
+        n = int(np.searchsorted(time, k * period - 1e-12))
+        if check_periodicity(time[: n + 1], values[: n + 1], period, tolerance, scale).periodic:
+            return time[n]
+    return None
+
+
+def test_periodicity_passes_when_a_decaying_transient_no_longer_changes_a_period():
+    """q = sin(2π t/T) + A e^{−t/τ}: the change over one period is A e^{−(t−T)/τ}(1 − e^{−T/τ}) (largest at the
+    period's start), so the absolute test at tolerance ε passes at the first period end t_k with
+    A e^{−(t_k − 2T)/τ}(1 − e^{−T/τ}) ≤ ε."""
+    period, tau, amplitude, tolerance = 1.0, 3.0, 0.5, 1e-3
+    time = np.linspace(0.0, 60.0, 60001)
+    values = np.sin(2 * np.pi * time / period) + amplitude * np.exp(-time / tau)
+    passed = _first_periodic(time, values, period, tolerance, scale=1.0)
+    change = lambda t_end: amplitude * math.exp(-(t_end - 2 * period) / tau) * (1 - math.exp(-period / tau))
+    expected = next(k * period for k in range(2, 60) if change(k * period) <= tolerance)
+    assert passed == pytest.approx(expected, abs=1e-9)
+    assert math.isnan(check_periodicity(time[:1500], values[:1500], period, tolerance).change)  # < two periods
+
+
+def test_periodicity_never_fires_on_a_drift_or_a_growing_oscillation():
+    period = 2.0
+    time = np.linspace(0.0, 40.0, 20001)
+    drifting = 5.0 + 0.01 * time + np.sin(2 * np.pi * time / period)  # changes 0.02 per period: 0.3 % of itself
+    assert _first_periodic(time, drifting, period, 1e-3) is None
+    assert _first_periodic(time, drifting, period, 1e-2) is not None  # a looser relative test accepts it
+    growing = (1.0 + 0.05 * time) * np.sin(2 * np.pi * time / period)
+    assert _first_periodic(time, growing, period, 1e-2, scale=1.0) is None
+    with pytest.raises(ValueError, match="positive period"):
+        check_periodicity(time, growing, 0.0, 1e-2)
+
+
 # -- hold and release in a real run ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def held_then_released():
@@ -130,6 +183,47 @@ def test_row_zero_is_the_held_steady_state_and_its_moment_balance_is_reported(he
     assert statistics["hold_rolling_criterion_with_torque"] == pytest.approx(series["rolling_criterion_with_torque"][0], rel=1e-12)
     assert statistics["hold_rolling_criterion_with_torque"] == pytest.approx(
         statistics["hold_rolling_criterion"] - statistics["hold_torque_normalised"], rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def held_in_a_wave():
+    case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=2.0, release_window=1.0,
+                 flux_tolerance=0.01, moment_tolerance=0.005)
+    return case, run(case)
+
+
+def test_hold_oscillatory_holds_until_periodic_and_releases_in_phase(held_in_a_wave):
+    """The hold ends in the first step after a whole wave period, once the flow and the held moment repeat; the
+    grain does not move while held; the released series continues the wave in phase; D_m of the hold is its largest
+    value over the last period, so the last held step (row 0) cannot exceed it."""
+    case, result = held_in_a_wave
+    hold, setup, series = result.hold, result.setup, result.time_series
+    period, dt = 2.0 * setup.time_scale, setup.time_step
+    periods = hold.time / period
+    assert periods >= 3.0 and periods - math.floor(periods) < dt / period + 1e-9  # just past a period end
+    assert math.isnan(hold.stress_imbalance) and hold.flux_drift <= 0.01 and hold.moment_change <= 0.005
+    assert 0.0 <= hold.peak_phase < 1.0
+    assert series["velocity_x"][0] == 0.0 and series["velocity_y"][0] == 0.0  # row 0: still held
+    assert series["position_x"][0] == result.settling.final_position[0]
+    assert series["rolling_criterion_with_torque"][0] <= hold.rolling_criterion_with_torque
+    unit = case.specific_gravity * case.fluid_density * case.gravity * case.particle_diameter
+    promised = (0.2 + 0.1 * np.sin(2 * np.pi * (series["time"] + hold.time) / period)) * unit
+    np.testing.assert_allclose(series["pressure_drop"], promised, rtol=1e-12)
+    weight = abs(setup.submerged_weight)
+    recomputed = (diagnostics.rolling_criterion(hold.drag, hold.lift, weight, series["pivot_angle"][0])
+                  - 2.0 * hold.fluid_torque / case.particle_diameter) / weight
+    assert hold.rolling_criterion_with_torque == pytest.approx(float(recomputed), rel=1e-12)
+    statistics = result.statistics
+    assert statistics["hold_rolling_criterion_with_torque"] == hold.rolling_criterion_with_torque
+    assert statistics["hold_peak_phase"] == hold.peak_phase and statistics["hold_moment_change"] == hold.moment_change
+    assert hold.shields == pytest.approx(quasi_steady_shields(case, setup.pressure_drop), rel=1e-12)  # the mean θ
+
+
+def test_a_wave_hold_that_cannot_become_periodic_says_so():
+    case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=2.0, max_hold_time=3.0)
+    with pytest.raises(SteadinessNotReached, match=r"holding: the oscillating flow around the held grain is not periodic "
+                                                    r"after .* wave period 2 .* \(tolerance 0.01\) .* \(tolerance 0.002\)"):
+        run(case)
 
 
 def test_a_hold_that_cannot_become_steady_says_so():

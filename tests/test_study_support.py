@@ -10,7 +10,8 @@ The fake honours the solver contract (``run(case, output_path=None, progress=Non
     t_D = 0.8 t_C1, t_D* = 2.5 t_C1, t_C2 = 1.5 t_C1
 
 and a hold_release run reports the held grain's steady moment balance D_m = HELD_MOMENT_SLOPE (r − r0)
-(``hold_rolling_criterion_with_torque``, zero exactly at r0),
+(``hold_rolling_criterion_with_torque``, zero exactly at r0; a hold_oscillatory run the quasi-steady peak
+HELD_MOMENT_SLOPE (r + a − r0), zero at the amplitude a = r0 − r),
 
 so onset time decreases with the pressure-drop ratio, converges at first order in 1/N (Richardson
 extrapolation gives A/(r − r0)), and within a horizon H rolling happens iff r ≥ r0 + A(1 + 2/N)/H.
@@ -127,8 +128,12 @@ def _series(case) -> tuple[dict, dict, dict]:
         "onset_reference_velocity": at(u_ref), "onset_reynolds": at(np.abs(u_ref) * d / case.kinematic_viscosity),
         "onset_bed_shear_stress": at(tau), "onset_shields": at(shields),
     }
-    if getattr(getattr(case, "forcing", None), "protocol", None) is not None and case.forcing.protocol.value == "hold_release":
+    protocol = getattr(getattr(case, "forcing", None), "protocol", None)
+    if protocol is not None and protocol.value == "hold_release":
         statistics["hold_rolling_criterion_with_torque"] = HELD_MOMENT_SLOPE * (case.pressure_drop_ratio - critical_ratio(s))
+    if protocol is not None and protocol.value == "hold_oscillatory":  # quasi-steady: the crest r + a decides
+        crest = case.pressure_drop_ratio + case.forcing.oscillation_amplitude
+        statistics["hold_rolling_criterion_with_torque"] = HELD_MOMENT_SLOPE * (crest - critical_ratio(s))
     return series, events, statistics
 
 

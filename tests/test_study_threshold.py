@@ -181,12 +181,51 @@ def test_held_moment_search_brackets_the_root_of_the_held_moment_and_interpolate
     assert "D_m = 0 interpolated at" in result.output
 
 
+WAVE_SEARCH = """
+name: wave_search
+study_type: threshold_search
+case:
+  forcing_steps: 1000
+  pressure_drop_ratio: 0.1
+  forcing: {{protocol: hold_oscillatory, oscillation_period: 20.0}}
+sweep:
+  axes:
+    - path: specific_gravity
+      values: [2.5, 2.65]
+search: {{parameter: forcing.oscillation_amplitude, lower: 0.01, upper: 1.0, relative_tolerance: 0.02,
+          criterion: held_moment, method: interpolation}}
+execution: {{jobs: 2, isolation: inline}}
+output: {{directory: {directory}}}
+"""
+
+
+def test_held_moment_wave_search_finds_the_critical_amplitude_without_a_horizon(tmp_path):
+    """hold_oscillatory + held_moment: the amplitude a is searched (no horizon needed); "moves" = the largest held
+    D_m over a period ≥ 0; the fake's peak D_m is linear in the crest r + a, so the root is a = r0 − r exactly."""
+    spec = tmp_path / "search.yaml"
+    directory = tmp_path / "run"
+    spec.write_text(textwrap.dedent(WAVE_SEARCH.format(directory=directory)))
+    assert cli.invoke(app, ["validate", str(spec)]).exit_code == 0
+    result = cli.invoke(app, ["run", str(spec), "--no-progress", "--solver", f"incipient_motion={fake_reference()}"])
+    assert result.exit_code == 0, result.output
+    search = json.loads((directory / "search.json").read_text())
+    assert search["parameter"] == "forcing.oscillation_amplitude"
+    for group in search["groups"]:
+        root = critical_ratio(group["group"]["specific_gravity"]) - 0.1
+        assert group["criterion"] == "held_moment" and group["status"] == "converged" and len(group["runs"]) == 4
+        assert group["lower"] < root <= group["upper"]
+        assert group["interpolated"] == pytest.approx(root, rel=1e-9)
+    assert result.output.count("critical wave amplitude in [") == 2
+
+
 @pytest.mark.parametrize("template, old, new, message", [
     (SEARCH, "horizon: 0.1}", "horizon: 0.1, criterion: held_moment}",
      "search.criterion: criterion 'held_moment' judges the held grain"),
+    (WAVE_SEARCH, "protocol: hold_oscillatory", "protocol: hold_release",
+     "search.parameter: searching the wave amplitude needs case.forcing.protocol 'oscillatory' or 'hold_oscillatory'"),
     (HOLD_SEARCH, "relative_tolerance: 0.02}", "relative_tolerance: 0.02, method: interpolation}",
      "search.method: method 'interpolation' interpolates the held moment"),
-], ids=["held_moment_needs_hold_release", "interpolation_needs_held_moment"])
+], ids=["held_moment_needs_hold_release", "amplitude_needs_a_wave", "interpolation_needs_held_moment"])
 def test_held_moment_options_are_refused_where_they_mean_nothing(tmp_path, template, old, new, message):
     spec = tmp_path / "search.yaml"
     spec.write_text(textwrap.dedent(template.format(directory=tmp_path / "run")).replace(old, new))

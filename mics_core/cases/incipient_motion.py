@@ -31,7 +31,7 @@ from ..grid import Grid
 from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
 from ..scene import Scene, discs_from
 from ..simulation import SimulationDiverged
-from ..steadiness import SteadinessCheck, SteadinessCriterion, check_steadiness
+from ..steadiness import PeriodicityCheck, SteadinessCheck, SteadinessCriterion, check_periodicity, check_steadiness
 from ..state import FlowState, ParticleSet
 
 
@@ -82,6 +82,17 @@ class ForcingProtocol(Enum):
     RAMP = "ramp"  # ΔP rising linearly from 0 at a given rate, capped at r ρ_s g d
     HOLD_RELEASE = "hold_release"  # grain held while the flow becomes steady at r ρ_s g d, then released
     OSCILLATORY = "oscillatory"  # ΔP = ρ_s g d [r + a sin(2π t/T)]
+    HOLD_OSCILLATORY = "hold_oscillatory"  # grain held while the oscillatory flow becomes periodic, then released
+
+    @property
+    def holds_grain(self) -> bool:
+        """The grain is held fixed while the flow develops (HOLD_RELEASE, HOLD_OSCILLATORY)."""
+        return self in (ForcingProtocol.HOLD_RELEASE, ForcingProtocol.HOLD_OSCILLATORY)
+
+    @property
+    def oscillates(self) -> bool:
+        """ΔP(t) = ρ_s g d [r + a sin(2π t/T)] (OSCILLATORY, HOLD_OSCILLATORY)."""
+        return self in (ForcingProtocol.OSCILLATORY, ForcingProtocol.HOLD_OSCILLATORY)
 
 
 @dataclass(frozen=True)
@@ -91,14 +102,17 @@ class ForcingSettings:
     protocol : :class:`ForcingProtocol` (default ``IMPULSIVE``, the paper's).
     ramp_rate : RAMP: dr/dt of the ratio r = ΔP/(ρ_s g d) per √(d/g) [1]; the ramp stops at the case's
         ``pressure_drop_ratio``.
-    oscillation_amplitude : OSCILLATORY: a, in units of ρ_s g d [1]; the mean is the case's ratio.
-    oscillation_period : OSCILLATORY: T [√(d/g)].
-    release_window : HOLD_RELEASE: W, how long the released grain is watched [√(d/g)].
+    oscillation_amplitude : OSCILLATORY, HOLD_OSCILLATORY: a, in units of ρ_s g d [1]; the mean is the case's ratio.
+    oscillation_period : OSCILLATORY, HOLD_OSCILLATORY: T [√(d/g)].
+    release_window : HOLD_RELEASE, HOLD_OSCILLATORY: W, how long the released grain is watched [√(d/g)].
     steadiness_window : HOLD_RELEASE: the trailing window of the steadiness test [√(d/g)].
     stress_tolerance, flux_tolerance : HOLD_RELEASE: tolerances of the steadiness test [1]
-        (:mod:`mics_core.steadiness`).
-    max_hold_time : HOLD_RELEASE: give up (``SteadinessNotReached``) after holding this long [√(d/g)].
-    check_interval : HOLD_RELEASE: test steadiness every this many steps.
+        (:mod:`mics_core.steadiness`). HOLD_OSCILLATORY: ``flux_tolerance`` is the largest change of the domain
+        momentum from one period to the next, relative to its largest magnitude.
+    moment_tolerance : HOLD_OSCILLATORY: the largest change of the held grain's D_m/|F_G| from one period to the
+        next [1] (with ``flux_tolerance``, the periodicity test of :func:`mics_core.steadiness.check_periodicity`).
+    max_hold_time : HOLD_RELEASE, HOLD_OSCILLATORY: give up (``SteadinessNotReached``) after holding this long [√(d/g)].
+    check_interval : HOLD_RELEASE: test steadiness every this many steps (HOLD_OSCILLATORY tests at every period end).
     """
 
     protocol: ForcingProtocol = ForcingProtocol.IMPULSIVE
@@ -111,11 +125,12 @@ class ForcingSettings:
     flux_tolerance: float = 0.01
     max_hold_time: float = 200.0
     check_interval: int = 50
+    moment_tolerance: float = 0.002
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "protocol", ForcingProtocol(self.protocol))
         positive = ("oscillation_period", "release_window", "steadiness_window", "stress_tolerance",
-                    "flux_tolerance", "max_hold_time")
+                    "flux_tolerance", "max_hold_time", "moment_tolerance")
         for name in positive:
             value = getattr(self, name)
             if not (value > 0.0 and math.isfinite(value)):
@@ -290,7 +305,7 @@ def time_step(case: IncipientMotionCase) -> float:
         return case.time_step
     dx = case.particle_diameter / case.cells_per_diameter
     ratio = case.pressure_drop_ratio
-    if case.forcing.protocol is ForcingProtocol.OSCILLATORY:
+    if case.forcing.protocol.oscillates:
         ratio += abs(case.forcing.oscillation_amplitude)
     velocity = math.sqrt(max(pressure_drop_of(case, ratio), 1e-300) / case.fluid_density)
     return min(case.courant_number * dx / velocity, case.viscous_number * dx * dx / case.kinematic_viscosity)
@@ -367,21 +382,29 @@ class SettlingFailed(SimulationDiverged):
 
 
 class SteadinessNotReached(SimulationDiverged):
-    """HOLD_RELEASE: the flow around the held grain did not become steady within ``forcing.max_hold_time``."""
+    """HOLD_RELEASE (HOLD_OSCILLATORY): the flow around the held grain did not become steady (periodic) within
+    ``forcing.max_hold_time``."""
 
 
 @dataclass(frozen=True)
 class HoldReport:
-    """HOLD_RELEASE: the hold phase (docs/method.md §8d).
+    """HOLD_RELEASE and HOLD_OSCILLATORY: the hold phase (docs/method.md §8d).
 
     steps, time [s] : how long the grain was held. stress_imbalance, flux_drift : the steadiness test's measured
-    ratios when it passed [1]. bed_shear_stress : the steady bed stress ΔP H/L [Pa]; shields : θ = τ/((ρ_s − ρ_f) g d)
-    [1]. bed_shear_stress_budget : the momentum-budget stress averaged over the steadiness window [Pa].
-    drag, lift [N/m], fluid_torque [N m/m] : the fluid force and torque on the held grain in the last held step.
+    ratios when it passed [1] (HOLD_OSCILLATORY: stress_imbalance NaN, flux_drift the momentum's change from one
+    period to the next). bed_shear_stress : the steady bed stress ΔP H/L [Pa] (HOLD_OSCILLATORY: its period mean,
+    mean ΔP H/L); shields : θ = τ/((ρ_s − ρ_f) g d) [1]. bed_shear_stress_budget : the momentum-budget stress averaged
+    over the steadiness window (the last period) [Pa].
+    drag, lift [N/m], fluid_torque [N m/m] : the fluid force and torque on the held grain in the last held step
+    (HOLD_OSCILLATORY: in the step of the last period where D_m is largest).
     rolling_criterion : D/|F_G| of that force about the downstream contact (forces through the centre) [1].
-    rolling_criterion_with_torque : D_m/|F_G| = (D − 2 m_f/d)/|F_G|, the steady moment balance with the fluid torque:
-        positive means the steady flow would tip the grain out of its pocket (the held-moment threshold of
-        docs/method.md §8d) [1].
+    rolling_criterion_with_torque : D_m/|F_G| = (D − 2 m_f/d)/|F_G|, the steady moment balance with the fluid torque
+        (HOLD_OSCILLATORY: its largest value over the last period): positive means the flow would tip the grain out
+        of its pocket (the held-moment threshold of docs/method.md §8d) [1].
+    peak_phase : HOLD_OSCILLATORY: where in the wave period the largest D_m falls, (t mod T)/T with t from the start
+        of the wave (ΔP rising through its mean at 0) [1]; NaN otherwise.
+    moment_change : HOLD_OSCILLATORY: the largest change of D_m/|F_G| from one period to the next when the test
+        passed [1]; NaN otherwise.
     """
 
     steps: int
@@ -396,6 +419,8 @@ class HoldReport:
     fluid_torque: float = math.nan
     rolling_criterion: float = math.nan
     rolling_criterion_with_torque: float = math.nan
+    peak_phase: float = math.nan
+    moment_change: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -420,7 +445,7 @@ class IncipientMotionResult:
         reached); t_D_torque is the upward zero crossing of D_m = D − 2 m_f/d.
     statistics : γ statistics and the onset state (:class:`mics_core.cases.incipient_diagnostics.OnsetStatistics`),
         plus the protocol's quantities (:data:`PROTOCOL_STATISTICS`).
-    hold : the hold phase (HOLD_RELEASE only).
+    hold : the hold phase (HOLD_RELEASE and HOLD_OSCILLATORY only).
     output_path : the HDF5 file written (None if no output was asked for).
     state, particles : the final flow state and particles, for inspection.
     """
@@ -529,17 +554,18 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     settling = SettlingReport(outcome.steps, state.time, speed,
                               (float(particles.position[m, 0]), float(particles.position[m, 1])))
 
-    # -- phase 2 (HOLD_RELEASE only): hold the grain until the flow is steady ---------------------
+    # -- phase 2 (HOLD_RELEASE, HOLD_OSCILLATORY): hold the grain until the flow is steady (periodic) --
     simulation.coupling_scheme = case.coupling_scheme
     hold = None
     forcing_steps = case.forcing_steps
-    if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE:
-        hold, report = _hold_until_steady(simulation, case, setup, progress)  # row 0 = the held steady state
+    if case.forcing.protocol.holds_grain:
+        hold_phase = _hold_until_steady if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE else _hold_until_periodic
+        hold, report = hold_phase(simulation, case, setup, progress)  # row 0 = the last held step
         forcing_steps = max(1, math.ceil(case.forcing.release_window * setup.time_scale / dt - 1e-9))
 
-    # -- phase 3: forcing (after the release for HOLD_RELEASE) --------------------------------
+    # -- phase 3: forcing (after the release for the held protocols) ------------------------------
     simulation.restart_clock()
-    simulation.forcing = forcing_schedule(case, setup)
+    simulation.forcing = forcing_schedule(case, setup, hold)
     period = grid.length_x
     pivot = particles.position[down].copy()
     alpha0 = float(_diag.pivot_angle(particles.position[m], pivot, period))
@@ -625,7 +651,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
 PROTOCOL_STATISTICS: dict[str, str] = {
     "ratio_at_onset": "1 (ΔP(t_C1)/(ρ_s g d))",
     "quasi_steady_shields_at_onset": "1 (ΔP(t_C1) H/(L (ρ_s − ρ_f) g d))",
-    "onset_wave_period": "1 (index of the wave period holding t_C1, oscillatory only)",
+    "onset_wave_period": "1 (index of the wave period holding t_C1, counted from the forcing start (the release), oscillatory protocols only)",
     "hold_time_normalised": "1 (hold duration/sqrt(d/g), hold_release only)",
     "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), hold_release only)",
     "hold_stress_imbalance": "1",
@@ -636,21 +662,31 @@ PROTOCOL_STATISTICS: dict[str, str] = {
     "hold_lift_normalised": "1 (F_L/|F_G|, ditto)",
     "hold_torque_normalised": "1 (2 m_f/(d |F_G|), ditto)",
     "hold_rolling_criterion": "1 (D/|F_G| of the held steady force)",
-    "hold_rolling_criterion_with_torque": "1 (D_m/|F_G| of the held steady force and torque; > 0: the steady flow tips the grain)",
+    "hold_rolling_criterion_with_torque": "1 (D_m/|F_G| of the held steady force and torque; > 0: the steady flow tips the grain; hold_oscillatory: the largest over the last period)",
+    "hold_peak_phase": "1 (hold_oscillatory: (t mod T)/T where the held D_m is largest, 0 = ΔP rising through its mean)",
+    "hold_moment_change": "1 (hold_oscillatory: largest change of the held D_m/|F_G| from one period to the next)",
 }
 """Statistics every run adds for its forcing protocol (NaN where they do not apply)."""
 
 
-def forcing_schedule(case: IncipientMotionCase, setup: IncipientMotionSetup) -> Forcing:
-    """ΔP(t) of the forcing phase, t from the start of forcing (the release for HOLD_RELEASE) [Pa]."""
+def forcing_schedule(case: IncipientMotionCase, setup: IncipientMotionSetup, hold: HoldReport | None = None) -> Forcing:
+    """ΔP(t) of the forcing phase, t from the start of forcing (the release for the held protocols) [Pa].
+
+    HOLD_OSCILLATORY: the wave that started with the hold goes on in phase (``hold.time`` earlier)."""
     settings = case.forcing
     unit = pressure_drop_of(case, 1.0)  # ρ_s g d [Pa]
     if settings.protocol is ForcingProtocol.RAMP:
         return Forcing(pressure_drop_x=Ramp(rate=settings.ramp_rate * unit / setup.time_scale, final=setup.pressure_drop))
-    if settings.protocol is ForcingProtocol.OSCILLATORY:
-        return Forcing(pressure_drop_x=Sinusoid(mean=setup.pressure_drop, amplitude=settings.oscillation_amplitude * unit,
-                                                period=settings.oscillation_period * setup.time_scale))
+    if settings.protocol.oscillates:
+        return Forcing(pressure_drop_x=wave(case, setup, start=-(hold.time if hold is not None else 0.0)))
     return Forcing.constant_pressure_drop(setup.pressure_drop)
+
+
+def wave(case: IncipientMotionCase, setup: IncipientMotionSetup, start: float = 0.0) -> Sinusoid:
+    """ΔP(t) = ρ_s g d [r + a sin(2π (t − start)/T)] of the oscillatory protocols [Pa]; ``start`` [s]."""
+    settings = case.forcing
+    return Sinusoid(mean=setup.pressure_drop, amplitude=settings.oscillation_amplitude * pressure_drop_of(case, 1.0),
+                    period=settings.oscillation_period * setup.time_scale, start=start)
 
 
 def quasi_steady_shields(case: IncipientMotionCase, pressure_drop_value) -> float:
@@ -668,8 +704,10 @@ def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, 
     tipping = events.get("t_D_torque", math.nan)
     at_tipping = (lambda name: float(np.interp(tipping, series["time"], series[name]))) if math.isfinite(tipping) else (lambda name: math.nan)
     period = math.nan
-    if case.forcing.protocol is ForcingProtocol.OSCILLATORY and math.isfinite(onset):
-        period = float(math.floor(onset / (case.forcing.oscillation_period * setup.time_scale)) + 1)
+    if case.forcing.protocol.oscillates and math.isfinite(onset):
+        wave_period = case.forcing.oscillation_period * setup.time_scale
+        offset = math.fmod(hold.time, wave_period) if hold is not None else 0.0  # the wave's phase at the release
+        period = float(math.floor((onset + offset) / wave_period) + 1)
     return {
         "ratio_at_onset": drop / unit,
         "quasi_steady_shields_at_onset": quasi_steady_shields(case, drop),
@@ -686,6 +724,8 @@ def protocol_statistics(case: IncipientMotionCase, setup: IncipientMotionSetup, 
                                    if hold else math.nan),
         "hold_rolling_criterion": hold.rolling_criterion if hold else math.nan,
         "hold_rolling_criterion_with_torque": hold.rolling_criterion_with_torque if hold else math.nan,
+        "hold_peak_phase": hold.peak_phase if hold else math.nan,
+        "hold_moment_change": hold.moment_change if hold else math.nan,
     }
 
 
@@ -735,6 +775,71 @@ def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase,
     hold = HoldReport(outcome.steps, simulation.state.time, check.stress_imbalance, check.flux_drift, stress,
                       quasi_steady_shields(case, setup.pressure_drop), budget, drag, lift, torque, criterion,
                       criterion - 2.0 * torque / (d * weight))
+    return hold, outcome.report
+
+
+def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCase, setup: IncipientMotionSetup,
+                         progress: Progress | None) -> tuple[HoldReport, CoupledStepReport]:
+    """HOLD_OSCILLATORY: hold the mobile grain where it settled, drive the flow with the wave ΔP(t) until the flow and
+    the held grain's moment balance repeat from one period to the next (:func:`mics_core.steadiness.check_periodicity`
+    at every period end: the domain momentum within ``flux_tolerance`` of itself, D_m/|F_G| within
+    ``moment_tolerance``), then free the grain (docs/method.md §8d). The hold ends in the first step at or after a
+    period end, so the release comes within one step of the wave's phase 0. Returns the hold's report (D_m its
+    largest value over the last period) and the last held step's report. Raises :class:`SteadinessNotReached`."""
+    settings, tau, grid = case.forcing, setup.time_scale, setup.grid
+    dt = simulation.settings.time_step
+    m, d, weight = setup.mobile_index, case.particle_diameter, abs(setup.submerged_weight)
+    simulation.hold([m])
+    simulation.restart_clock()
+    forcing = wave(case, setup)
+    simulation.forcing = Forcing(pressure_drop_x=forcing)
+    period = forcing.period
+    particles = simulation.particles
+    alpha = float(_diag.pivot_angle(particles.position[m], particles.position[setup.downstream_index], grid.length_x))
+    times, momenta, drags, lifts, torques = [], [], [], [], []
+    ends = [2]  # the next period end to test at (the test needs two whole periods)
+    last = [(PeriodicityCheck(False, math.nan), PeriodicityCheck(False, math.nan))]
+
+    def moment(drag, lift, torque):
+        return (_diag.rolling_criterion(drag, lift, weight, alpha) - 2.0 * np.asarray(torque) / d) / weight
+
+    def periodic(sim, report) -> bool:
+        times.append(sim.state.time)
+        momenta.append(_diag.domain_momentum_x(sim.state.velocity, sim.state.density, grid))
+        drag, lift = (float(v) for v in report.forces.fluid_force[m])
+        drags.append(drag), lifts.append(lift), torques.append(float(report.forces.fluid_torque[m]))
+        if sim.state.time < ends[0] * period * (1.0 - 1e-12):
+            return False
+        ends[0] = math.floor(sim.state.time / period * (1.0 + 1e-12)) + 1
+        t = np.asarray(times)
+        flux = check_periodicity(t, np.asarray(momenta), period, settings.flux_tolerance)
+        balance = check_periodicity(t, moment(np.asarray(drags), np.asarray(lifts), np.asarray(torques)), period,
+                                    settings.moment_tolerance, scale=1.0)
+        last[0] = (flux, balance)
+        return flux.periodic and balance.periodic
+
+    max_steps = max(1, math.ceil(settings.max_hold_time * tau / dt - 1e-9))
+    outcome = simulation.run(steps=max_steps, stop=periodic, progress=progress, phase="holding")
+    flux, balance = last[0]
+    if not outcome.stopped_by_rule:
+        raise SteadinessNotReached(
+            f"holding: the oscillating flow around the held grain is not periodic after {outcome.steps} steps, "
+            f"t = {simulation.state.time:.4g} s = {simulation.state.time / tau:.4g} √(d/g) (forcing.max_hold_time = "
+            f"{settings.max_hold_time:g} √(d/g), wave period {settings.oscillation_period:g} √(d/g)): from one period "
+            f"to the next the momentum changes by {flux.change:.3g} of itself (tolerance {settings.flux_tolerance:g}) "
+            f"and the held D_m/|F_G| by {balance.change:.3g} (tolerance {settings.moment_tolerance:g})")
+    simulation.release_held()
+    t = np.asarray(times)
+    last_period = t > t[-1] - period
+    balances = moment(np.asarray(drags), np.asarray(lifts), np.asarray(torques))
+    peak = int(np.flatnonzero(last_period)[np.argmax(balances[last_period])])
+    stress = setup.pressure_drop * grid.length_y / grid.length_x  # the period mean of ΔP H/L
+    momentum_then = float(np.interp(t[-1] - period, t, np.asarray(momenta)))
+    budget = stress - (momenta[-1] - momentum_then) / (period * grid.length_x)  # period-mean (ΔP H − dP_x/dt)/L
+    criterion = float(_diag.rolling_criterion(drags[peak], lifts[peak], weight, alpha)) / weight
+    hold = HoldReport(outcome.steps, simulation.state.time, math.nan, flux.change, stress,
+                      quasi_steady_shields(case, setup.pressure_drop), budget, drags[peak], lifts[peak], torques[peak],
+                      criterion, float(balances[peak]), float(math.fmod(t[peak], period) / period), balance.change)
     return hold, outcome.report
 
 

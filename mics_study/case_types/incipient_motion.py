@@ -11,8 +11,8 @@ Physical cross-field checks (each problem one line with key path and reason):
 
   - free acceleration of the fluid by the mean pressure gradient over the whole forcing phase,
     U_acc = (ΔP/L) T / ρ_f with ΔP the core's pressure drop r ρ_s g d, L the domain length [m] and
-    T = forcing_steps·Δt (hold_release: the longest hold plus the release window; an upper bound of the bulk
-    velocity: walls and particles only retard the flow; oscillatory: ΔP at the crest),
+    T = forcing_steps·Δt (held protocols: the longest hold plus the release window; an upper bound of the bulk
+    velocity: walls and particles only retard the flow; oscillatory protocols: ΔP at the crest),
   - the rough-bed equilibrium velocity U_eq = (u_*/κ) ln(11 H/k_s) (Keulegan's depth-averaged log
     law, :func:`mics_core.formulas.keulegan_mean_velocity`), u_* = √((ΔP/L) H/ρ_f) from the momentum
     balance of the channel (free-slip lid), κ = 0.41, k_s = K (the bed-disc diameter), H the domain height [m], and
@@ -57,7 +57,7 @@ from mics_core.parameters import GravityPlacement
 from .. import extract
 from ..columns import IDENTITY_COLUMNS, STRING, apply_dtypes, flatten, identity_row, long_frame, parameter_columns
 from ..extract import soulsby_whitehouse
-from ..models import (MODEL_CONFIG, CaseSize, ContactSpec, CoreSetup, Integer, Number, Problem, PressureSpec,
+from ..models import (ADDED_FIELD, MODEL_CONFIG, CaseSize, ContactSpec, CoreSetup, Integer, Number, Problem, PressureSpec,
                       format_number as _g)
 from .base import CaseType, ReportContext, group_label, groups
 
@@ -105,16 +105,17 @@ class ForcingSpec(BaseModel):
 
     model_config = MODEL_CONFIG
 
-    protocol: ForcingProtocol = Field(_CORE_FORCING.protocol, description="'impulsive' (the paper's: ΔP = r ρ_s g d from t = 0), 'ramp' (ΔP rising at ramp_rate, capped at r ρ_s g d), 'hold_release' (grain held until the flow is steady at r ρ_s g d, then released and watched for release_window) or 'oscillatory' (ΔP = ρ_s g d [r + a sin(2π t/T)]) [choice].")
+    protocol: ForcingProtocol = Field(_CORE_FORCING.protocol, description="'impulsive' (the paper's: ΔP = r ρ_s g d from t = 0), 'ramp' (ΔP rising at ramp_rate, capped at r ρ_s g d), 'hold_release' (grain held until the flow is steady at r ρ_s g d, then released and watched for release_window), 'oscillatory' (ΔP = ρ_s g d [r + a sin(2π t/T)]) or 'hold_oscillatory' (grain held under the oscillatory ΔP until the flow and the held grain's moment balance repeat from period to period, then released) [choice].")
     ramp_rate: Number = Field(_CORE_FORCING.ramp_rate, gt=0, description="ramp: dr/dt of r = ΔP/(ρ_s g d) [1 per √(d/g)].")
-    oscillation_amplitude: Number = Field(_CORE_FORCING.oscillation_amplitude, ge=0, description="oscillatory: amplitude a of r [1].")
-    oscillation_period: Number = Field(_CORE_FORCING.oscillation_period, gt=0, description="oscillatory: period T [√(d/g)].")
-    release_window: Number = Field(_CORE_FORCING.release_window, gt=0, description="hold_release: how long the released grain is watched, W [√(d/g)].")
+    oscillation_amplitude: Number = Field(_CORE_FORCING.oscillation_amplitude, ge=0, description="oscillatory, hold_oscillatory: amplitude a of r [1].")
+    oscillation_period: Number = Field(_CORE_FORCING.oscillation_period, gt=0, description="oscillatory, hold_oscillatory: period T [√(d/g)].")
+    release_window: Number = Field(_CORE_FORCING.release_window, gt=0, description="hold_release, hold_oscillatory: how long the released grain is watched, W [√(d/g)].")
     steadiness_window: Number = Field(_CORE_FORCING.steadiness_window, gt=0, description="hold_release: trailing window of the steadiness test [√(d/g)].")
     stress_tolerance: Number = Field(_CORE_FORCING.stress_tolerance, gt=0, lt=1, description="hold_release: the bed stress must be within this fraction of ΔP H/L [1].")
-    flux_tolerance: Number = Field(_CORE_FORCING.flux_tolerance, gt=0, lt=1, description="hold_release: the flux may change by at most this fraction over the window [1].")
-    max_hold_time: Number = Field(_CORE_FORCING.max_hold_time, gt=0, description="hold_release: give up (failure 'not_steady') after holding this long [√(d/g)].")
-    check_interval: Integer = Field(_CORE_FORCING.check_interval, ge=1, description="hold_release: test steadiness every this many steps [1].")
+    flux_tolerance: Number = Field(_CORE_FORCING.flux_tolerance, gt=0, lt=1, description="hold_release: the flux may change by at most this fraction over the window; hold_oscillatory: the domain momentum by at most this fraction of itself from one period to the next [1].")
+    max_hold_time: Number = Field(_CORE_FORCING.max_hold_time, gt=0, description="hold_release, hold_oscillatory: give up (failure 'not_steady') after holding this long [√(d/g)].")
+    check_interval: Integer = Field(_CORE_FORCING.check_interval, ge=1, description="hold_release: test steadiness every this many steps [1] (hold_oscillatory tests at every period end).")
+    moment_tolerance: Number = Field(_CORE_FORCING.moment_tolerance, gt=0, lt=1, json_schema_extra=ADDED_FIELD, description="hold_oscillatory: the held grain's moment balance D_m/|F_G| may change by at most this from one period to the next [1].")
 
     def to_core(self) -> ForcingSettings:
         return ForcingSettings(**dict(self))
@@ -175,11 +176,11 @@ def courant_estimate(case: IncipientMotionCaseSpec) -> tuple[float, float]:
     length = case.domain_length * d
     height = case.domain_height * d
     forcing = case.forcing
-    if forcing.protocol is ForcingProtocol.OSCILLATORY:
+    if forcing.protocol.oscillates:
         pressure_drop += core.pressure_drop_of(core_case, forcing.oscillation_amplitude)
     gradient = pressure_drop / length
     duration = case.forcing_steps * time_step
-    if forcing.protocol is ForcingProtocol.HOLD_RELEASE:
+    if forcing.protocol.holds_grain:
         scale = math.sqrt(d / case.gravity)
         duration = (forcing.max_hold_time + forcing.release_window) * scale
     u_accelerated = gradient * duration / case.fluid_density
@@ -207,7 +208,7 @@ def case_size(case: IncipientMotionCaseSpec) -> CaseSize:
         return CaseSize(int(cells), int(case.forcing_steps))
     settling = math.ceil(case.settling.max_time / time_step)
     forcing = case.forcing_steps
-    if case.forcing.protocol is ForcingProtocol.HOLD_RELEASE:
+    if case.forcing.protocol.holds_grain:
         scale = math.sqrt(case.particle_diameter / case.gravity)
         forcing = math.ceil((case.forcing.max_hold_time + case.forcing.release_window) * scale / time_step)
     return CaseSize(int(cells), int(forcing + settling))
