@@ -278,7 +278,8 @@ def describe(groups: list[SearchGroup]) -> list[str]:
             root = group.interpolated()
             if math.isfinite(root):
                 shields += f"; D_m = 0 interpolated at {root:.6g}" + (
-                    f" (θ_c {root * group.shields_factor:.4g})" if math.isfinite(group.shields_factor) else "")
+                    f" (θ_c {root * group.shields_factor:.4g})"
+                    if group.parameter == "pressure_drop_ratio" and math.isfinite(group.shields_factor) else "")
             lines.append(f"{label}: critical {name} in [{group.lower:.6g}, {group.upper:.6g}]{shields} "
                          f"(width {group.upper - group.lower:.3g}, {100 * (group.upper - group.lower) / group.upper:.2g} % of the upper end; "
                          f"criterion {group.criterion}) after {len(group.runs)} runs")

@@ -216,6 +216,7 @@ def test_held_moment_wave_search_finds_the_critical_amplitude_without_a_horizon(
         assert group["lower"] < root <= group["upper"]
         assert group["interpolated"] == pytest.approx(root, rel=1e-9)
     assert result.output.count("critical wave amplitude in [") == 2
+    assert "θ_c" not in result.output  # an amplitude is not a Shields number
 
 
 @pytest.mark.parametrize("template, old, new, message", [
