@@ -219,6 +219,16 @@ def test_hold_oscillatory_holds_until_periodic_and_releases_in_phase(held_in_a_w
     assert hold.shields == pytest.approx(quasi_steady_shields(case, setup.pressure_drop), rel=1e-12)  # the mean θ
 
 
+def test_a_wave_of_zero_amplitude_holds_to_the_steady_moment_balance():
+    """a = 0: the periodic state is the steady one, so hold_oscillatory's peak D_m is hold_release's steady D_m to
+    within the tolerances that stopped the two holds (measured: 1.0e-4 of F_G apart)."""
+    steady = run(_with(ForcingProtocol.HOLD_RELEASE, release_window=0.5, stress_tolerance=0.002, flux_tolerance=0.002))
+    wave = run(_with(ForcingProtocol.HOLD_OSCILLATORY, release_window=0.5, oscillation_amplitude=0.0,
+                     oscillation_period=2.0, flux_tolerance=0.002, moment_tolerance=0.0005))
+    assert wave.hold.rolling_criterion_with_torque == pytest.approx(steady.hold.rolling_criterion_with_torque, abs=5e-4)
+    assert wave.hold.drag == pytest.approx(steady.hold.drag, rel=1e-3)
+
+
 def test_a_wave_hold_that_cannot_become_periodic_says_so():
     case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=2.0, max_hold_time=3.0)
     with pytest.raises(SteadinessNotReached, match=r"holding: the oscillating flow around the held grain is not periodic "

@@ -6,9 +6,11 @@ Runs (through ``mics-study run``, which reuses finished cases) the main job ``st
 held_moment) and the protocol studies ``threshold_window`` (the left-pocket threshold against W),
 ``held_moment_release`` (long-window releases around the held root), ``threshold_convergence`` (the held-moment
 threshold at 6–16 cells per d), ``threshold_convergence_window10`` (the W = 10 window threshold at 6–16 cells per d),
-``threshold_ramp`` (zero-rate extrapolation), ``threshold_waves`` (critical amplitude per period) and
+``threshold_ramp`` (zero-rate extrapolation), ``threshold_waves`` (the held-moment critical amplitude per wave
+period, hold_oscillatory), ``threshold_waves_horizon`` (the older onset-within-a-horizon version) and
 ``shields_curve`` (a decade of D_gr), then prints their tables as markdown. Wall time on 2 cores from nothing:
-about two hours, most of it the W = 10 grid study's 16-cell searches and the Shields curve's least viscous fluid.
+about two and a half hours, most of it the W = 10 grid study's 16-cell searches, the Shields curve's least viscous
+fluid and the wave study's longest periods.
 Cases finished by a version that did not record the held moment cannot serve the held_moment searches: run into
 fresh ``runs/`` directories after such an upgrade.
 """
@@ -25,7 +27,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ("threshold", "threshold_window", "held_moment_release", "threshold_convergence", "threshold_convergence_24",
            "threshold_convergence_window10",
-           "threshold_ramp", "threshold_waves", "shields_curve")
+           "threshold_ramp", "threshold_waves", "threshold_waves_horizon", "shields_curve")
 
 
 def run(study: str) -> Path:
@@ -127,6 +129,64 @@ def combined_convergence() -> None:
           f"GCI (finest, order capped at 1) {100 * result['gci_fine']:.2g} % = ± {result['uncertainty_fine']:.2g}.\n")
 
 
+def wave_table(tables: Path) -> None:
+    """hold_oscillatory + held_moment: the critical amplitude a_c per period T, the crest r + a_c and its quasi-steady θ,
+    where in the period the held D_m peaks, what the grains released at the bracket ends did, and the horizon-bound
+    bracket of threshold_waves_horizon beside it."""
+    print("### Critical wave amplitude a_c per period T, hold_oscillatory, held moment "
+          "(studies/threshold_waves.yaml)\n")
+    frame, summary = read(tables, "threshold_search"), read(tables, "summary")
+    if frame is None or summary is None:
+        print("(no table: the study did not run)\n")
+        return
+    horizon = read(ROOT / "runs" / "threshold_waves_horizon" / "tables", "threshold_search")
+    horizon_brackets = {}
+    if horizon is not None:
+        for _, row in horizon[horizon["status"] == "converged"].iterrows():
+            horizon_brackets[json.loads(row["group"])["forcing.oscillation_period"]] = (row["lower"], row["upper"])
+    by_id = summary.set_index("case_id")
+    series = read(tables, "time_series")
+
+    def release_motion(case_id: str) -> str:
+        """The released grain's largest rotation about its pivot within W [deg] and whether its upstream contact
+        opened (support force ≤ 0)."""
+        if series is None:
+            return "—"
+        rows = series[series["case_id"] == case_id]
+        rotation = rows.loc[rows["variable"] == "rotation_about_pivot", "value"]
+        support = rows.loc[rows["variable"] == "support_force_upstream", "value"]
+        if not len(rotation):
+            return "—"
+        import math
+
+        opened = "opens" if len(support) and support.min() <= 0.0 else "stays loaded"
+        return f"{math.degrees(rotation.max()):.2g}°, upstream contact {opened}"
+
+    print("| T [√(d/g)] | status | runs | a_c bracket | a_c interpolated | crest r + a_c | quasi-steady crest θ | "
+          "peak phase of D_m | periods held | released at the upper end: C1, C2 [√(d/g)]; largest rotation in W | "
+          "horizon-bound a_c bracket |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for _, row in frame.sort_values("group", key=lambda g: g.map(lambda t: json.loads(t)["forcing.oscillation_period"])).iterrows():
+        period = json.loads(row["group"])["forcing.oscillation_period"]
+        root = row["critical_ratio_interpolated"]
+        upper_runs = [case for case in row["case_ids"].split() if case in by_id.index
+                      and abs(by_id.loc[case, "forcing.oscillation_amplitude"] - row["upper"]) < 1e-12]
+        phase, held, released, mean, factor = float("nan"), float("nan"), "—", float("nan"), float("nan")
+        if upper_runs:
+            case = by_id.loc[upper_runs[0]]
+            mean = case["pressure_drop_ratio"]
+            s = case["specific_gravity"]
+            factor = s / (s - 1.0) * case["domain_height"] / case["domain_length"]  # θ/r of the steady channel
+            phase = case["hold_peak_phase"]
+            held = case["hold_time_normalised"] / period
+            released = f"{case['t_C1_normalised']:.3g}, {case['t_C2_normalised']:.3g}; {release_motion(upper_runs[0])}"
+        bracket = horizon_brackets.get(period)
+        print(f"| {period:g} | {row['status']} | {row['runs']} | [{row['lower']:.5g}, {row['upper']:.5g}] | {root:.4g} | "
+              f"{mean + root:.4g} | {(mean + root) * factor:.4g} | {phase:.3f} | {held:.3g} | {released} | "
+              f"{'—' if bracket is None else f'[{bracket[0]:.4g}, {bracket[1]:.4g}]'} |")
+    print()
+
+
 def ramp_table(tables: Path) -> None:
     print("### Ramp: θ at onset against the ramp rate (studies/threshold_ramp.yaml)\n")
     summary = read(tables, "summary")
@@ -197,7 +257,8 @@ def main() -> int:
               "threshold_convergence_24": "Held-moment θ_c at 24 cells per d (studies/threshold_convergence_24.yaml)",
               "threshold_convergence_window10": "Leaving within W = 10 √(d/g) at 6, 8, 12, 16 cells per d, D_gr = 2.45 "
                                                 "(studies/threshold_convergence_window10.yaml)",
-              "threshold_waves": "Critical wave amplitude a per period T, mean r = 0.03, horizon 60 √(d/g) (studies/threshold_waves.yaml)",
+              "threshold_waves_horizon": "Critical wave amplitude a per period T, mean r = 0.03, onset within a horizon of "
+                                         "60 √(d/g) (studies/threshold_waves_horizon.yaml)",
               "shields_curve": "The Shields curve: held-moment θ_c over a decade of D_gr (studies/shields_curve.yaml)"}
     print("<!-- generated by validation/threshold_protocols.py -->\n")
     for study in STUDIES:
@@ -206,6 +267,8 @@ def main() -> int:
             ramp_table(tables)
         elif study == "held_moment_release":
             release_table(tables)
+        elif study == "threshold_waves":
+            wave_table(tables)
         else:
             search_table(tables, titles[study])
         if study.startswith("threshold_convergence"):
