@@ -578,6 +578,9 @@ def threshold_figures(context: ReportContext) -> None:
         shields = np.isfinite(chosen["critical_shields_estimate"].to_numpy(float)).all()
         column = "critical_shields" if shields else "critical_ratio"
         middle = chosen[f"{column}_estimate"].to_numpy(float)
+        if f"{column}_interpolated" in chosen:  # held_moment: the interpolated root inside its bracket
+            interpolated = chosen[f"{column}_interpolated"].to_numpy(float)
+            middle = np.where(np.isfinite(interpolated), interpolated, middle)
         low = chosen["critical_shields_lower"].to_numpy(float) if shields else chosen["lower"].to_numpy(float)
         high = chosen["critical_shields_upper"].to_numpy(float) if shields else chosen["upper"].to_numpy(float)
         window = key == "forcing.release_window"
