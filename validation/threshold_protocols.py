@@ -18,6 +18,7 @@ fresh ``runs/`` directories after such an upgrade.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -147,42 +148,41 @@ def wave_table(tables: Path) -> None:
     by_id = summary.set_index("case_id")
     series = read(tables, "time_series")
 
-    def release_motion(case_id: str) -> str:
-        """The released grain's largest rotation about its pivot within W [deg] and whether its upstream contact
-        opened (support force ≤ 0)."""
-        if series is None:
-            return "—"
+    def release(case_id: str) -> tuple[bool, float]:
+        """Whether the released grain's upstream contact opened (support force ≤ 0 after row 0, the held step) and
+        its largest rotation about the pivot within W [deg]."""
         rows = series[series["case_id"] == case_id]
-        rotation = rows.loc[rows["variable"] == "rotation_about_pivot", "value"]
-        support = rows.loc[rows["variable"] == "support_force_upstream", "value"]
-        if not len(rotation):
-            return "—"
-        import math
-
-        opened = "opens" if len(support) and support.min() <= 0.0 else "stays loaded"
-        return f"{math.degrees(rotation.max()):.2g}°, upstream contact {opened}"
+        support = rows[rows["variable"] == "support_force_upstream"].sort_values("step")["value"].to_numpy()[1:]
+        rotation = rows.loc[rows["variable"] == "rotation_about_pivot", "value"].to_numpy()
+        return bool(len(support) and support.min() <= 0.0), math.degrees(float(rotation.max()))
 
     print("| T [√(d/g)] | status | runs | a_c bracket | a_c interpolated | crest r + a_c | quasi-steady crest θ | "
-          "peak phase of D_m | periods held | released at the upper end: C1, C2 [√(d/g)]; largest rotation in W | "
-          "horizon-bound a_c bracket |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "peak phase of D_m | periods held | released grains whose upstream contact opens: with D_m ≥ 0 / with D_m < 0 | "
+          "largest rotation in W at the upper end | horizon-bound a_c bracket |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for _, row in frame.sort_values("group", key=lambda g: g.map(lambda t: json.loads(t)["forcing.oscillation_period"])).iterrows():
         period = json.loads(row["group"])["forcing.oscillation_period"]
         root = row["critical_ratio_interpolated"]
-        upper_runs = [case for case in row["case_ids"].split() if case in by_id.index
-                      and abs(by_id.loc[case, "forcing.oscillation_amplitude"] - row["upper"]) < 1e-12]
-        phase, held, released, mean, factor = float("nan"), float("nan"), "—", float("nan"), float("nan")
-        if upper_runs:
-            case = by_id.loc[upper_runs[0]]
-            mean = case["pressure_drop_ratio"]
-            s = case["specific_gravity"]
+        cases = [case for case in row["case_ids"].split() if case in by_id.index]
+        upper = [case for case in cases if abs(by_id.loc[case, "forcing.oscillation_amplitude"] - row["upper"]) < 1e-12]
+        phase = held = mean = factor = rotation = float("nan")
+        if upper:
+            case = by_id.loc[upper[0]]
+            phase, held = case["hold_peak_phase"], case["hold_time_normalised"] / period
+            mean, s = case["pressure_drop_ratio"], case["specific_gravity"]
             factor = s / (s - 1.0) * case["domain_height"] / case["domain_length"]  # θ/r of the steady channel
-            phase = case["hold_peak_phase"]
-            held = case["hold_time_normalised"] / period
-            released = f"{case['t_C1_normalised']:.3g}, {case['t_C2_normalised']:.3g}; {release_motion(upper_runs[0])}"
+        agreement = "—"
+        if series is not None and cases:
+            outcomes = {case: release(case) for case in cases}
+            tipped = [case for case in cases if by_id.loc[case, "hold_rolling_criterion_with_torque"] >= 0.0]
+            held_down = [case for case in cases if case not in tipped]
+            agreement = (f"{sum(outcomes[c][0] for c in tipped)} of {len(tipped)} / "
+                         f"{sum(outcomes[c][0] for c in held_down)} of {len(held_down)}")
+            if upper:
+                rotation = outcomes[upper[0]][1]
         bracket = horizon_brackets.get(period)
         print(f"| {period:g} | {row['status']} | {row['runs']} | [{row['lower']:.5g}, {row['upper']:.5g}] | {root:.4g} | "
-              f"{mean + root:.4g} | {(mean + root) * factor:.4g} | {phase:.3f} | {held:.3g} | {released} | "
+              f"{mean + root:.4g} | {(mean + root) * factor:.4g} | {phase:.3f} | {held:.3g} | {agreement} | {rotation:.2g}° | "
               f"{'—' if bracket is None else f'[{bracket[0]:.4g}, {bracket[1]:.4g}]'} |")
     print()
 
