@@ -1,8 +1,9 @@
 """Cost of a held-grain step: the paper's case with every particle fixed, forced by the pressure drop (issue 11).
 
 Run: ``python benchmarks/hold_phase.py [--steps 2000] [--repeats 3] [--cells-per-diameter 8] [--no-free]
-[--held-pressure-solve both|direct|iterative]`` (``--steps 20000`` times a whole 20 000-step hold). Single process,
-single numba thread.
+[--held-pressure-solve both|direct|iterative] [--wave-amplitude A [--wave-period T]]`` (``--steps 20000`` times a whole
+20 000-step hold; ``--wave-amplitude`` forces with the wave of hold_oscillatory, ΔP changing every step). Single
+process, single numba thread.
 
 What is timed
     The paper's incipient-motion case (:func:`mics_core.cases.incipient_motion.build` with the default
@@ -42,9 +43,9 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
-from mics_core.cases.incipient_motion import IncipientMotionCase, build, scene  # noqa: E402
+from mics_core.cases.incipient_motion import (ForcingProtocol, ForcingSettings, IncipientMotionCase, build,  # noqa: E402
+                                              forcing_schedule, scene)
 from mics_core.coupled_simulation import CoupledSimulation  # noqa: E402
-from mics_core.forcing import Forcing  # noqa: E402
 from mics_core.rigid_constraint import CouplingSettings, HeldPressureSolve, PhaseTimer  # noqa: E402
 from mics_core.scene import Motion  # noqa: E402
 from mics_core.simulation import SimulationDiverged  # noqa: E402
@@ -64,7 +65,7 @@ class Run:
         definition = scene(case, setup)
         definition = definition.with_changes(coupling=dataclasses.replace(definition.coupling or CouplingSettings(),
                                                                           held_pressure_solve=solve))
-        forcing = Forcing.constant_pressure_drop(setup.pressure_drop)
+        forcing = forcing_schedule(case, setup)  # the case's ΔP, or its wave (--wave-amplitude)
         if held:
             definition = definition.with_changes(
                 particles=tuple(dataclasses.replace(d, motion=Motion.FIXED) for d in definition.particles), forcing=forcing)
@@ -169,12 +170,19 @@ def main() -> None:
     parser.add_argument("--no-fast-path", action="store_true", help="switch the held-grain cache off")
     parser.add_argument("--held-pressure-solve", choices=("both", "direct", "iterative"), default="both",
                         help="pressure solve of the held fast path (both: time each and print the ratio)")
+    parser.add_argument("--wave-amplitude", type=float, default=None,
+                        help="force with the wave ΔP = ρ_s g d [r + a sin(2π t/T)] of hold_oscillatory instead (a [1])")
+    parser.add_argument("--wave-period", type=float, default=20.0, help="T of --wave-amplitude [√(d/g)]")
     args = parser.parse_args()
     case = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter)
     if args.kinematic_viscosity is not None:
         case = dataclasses.replace(case, kinematic_viscosity=args.kinematic_viscosity, time_step=None)
     if args.pressure_drop_ratio is not None:
         case = dataclasses.replace(case, pressure_drop_ratio=args.pressure_drop_ratio)
+    if args.wave_amplitude is not None:
+        case = dataclasses.replace(case, forcing=ForcingSettings(protocol=ForcingProtocol.HOLD_OSCILLATORY,
+                                                                 oscillation_amplitude=args.wave_amplitude,
+                                                                 oscillation_period=args.wave_period))
     fast = not args.no_fast_path
     chosen = ((HeldPressureSolve.ITERATIVE, HeldPressureSolve.DIRECT) if args.held_pressure_solve == "both"
               else (HeldPressureSolve(args.held_pressure_solve),))
