@@ -162,8 +162,9 @@ class BoundaryConditions:
 
     @property
     def kinds(self) -> tuple[tuple[BoundaryKind, InletProfile], ...]:
-        """(kind, inlet profile) of the four sides: what the discrete operators and the ghost plans depend on. The
-        boundary *data* — the pressure drop, wall and inlet speeds — may change with time (:mod:`mics_core.forcing`)."""
+        """(kind, inlet profile) of the four sides: what the discrete operators (face coefficients, Poisson matrix,
+        side codes) depend on. The boundary *data* — the pressure drop, wall and inlet speeds — may change with time
+        (:mod:`mics_core.forcing`); the ghost values use them."""
         return tuple((side.kind, side.inlet_profile) for side in (self.x_low, self.x_high, self.y_low, self.y_high))
 
     def with_pressure_drop(self, pressure_drop_x: float, pressure_drop_y: float = 0.0) -> "BoundaryConditions":

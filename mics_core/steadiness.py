@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SteadinessCriterion", "SteadinessCheck", "check_steadiness", "exponential_pass_time", "PeriodicityCheck",
-           "check_periodicity"]
+           "check_periodicity", "last_period_peak"]
 
 
 @dataclass(frozen=True)
@@ -134,3 +134,12 @@ def check_periodicity(time: np.ndarray, values: np.ndarray, period: float, toler
         return PeriodicityCheck(False, math.inf)
     change = float(np.max(np.abs(now - before))) / reference
     return PeriodicityCheck(bool(change <= tolerance), change)
+
+
+def last_period_peak(time: np.ndarray, values: np.ndarray, period: float) -> tuple[int, float]:
+    """Index of the largest of ``values`` over the last ``period`` [s] of the series (t_end − T < t ≤ t_end) and
+    its phase (t mod T)/T in [0, 1), ``time`` [s] counted from the start of the periodic forcing."""
+    time = np.asarray(time, dtype=float)
+    last = np.flatnonzero(time > time[-1] - period)
+    index = int(last[np.argmax(np.asarray(values, dtype=float)[last])])
+    return index, float(math.fmod(time[index], period) / period)

@@ -23,13 +23,16 @@ _CORE_PRESSURE = PressureSettings()
 _CORE_FLUID = FluidProperties()
 
 MODEL_CONFIG = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True)
-
-ADDED_FIELD = {"case_id_omits_default": True}
-"""``json_schema_extra`` of a case field added after cases of its type were first run: at its default the field is
-left out of the hashed case document (:func:`mics_study.sweep.canonical_case_document`), so adding it keeps the id
-of every finished case — the default must be what those cases already did. Any other value enters the id."""
 """Configuration of every spec model: unknown keys are errors, values are frozen, no NaN/inf, defaults validated."""
 _MODEL_CONFIG = MODEL_CONFIG
+
+
+def added_field(value: Any) -> dict[str, Any]:
+    """``json_schema_extra`` of a case field added after cases of its type were first run, with ``value`` (JSON) the
+    setting those cases already used: while the field has exactly that value it is left out of the hashed case document
+    (:func:`mics_study.sweep.canonical_case_document`), so adding the field keeps the id of every finished case. Any
+    other value enters the id — also a later change of the field's default, which then names new cases."""
+    return {"case_id_omits_value": value}
 
 def _plain(kind: str):
     """A before-validator rejecting what YAML would otherwise coerce silently into a ``kind``:

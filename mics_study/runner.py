@@ -359,7 +359,12 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
     lines = []
     old_study = read_json(directory / "study.json")
     if isinstance(old_study, dict):
-        before, after = _flat(old_study.get("case") or {}), _flat(spec.case.model_dump(mode="json"))
+        old_case = old_study.get("case") or {}
+        try:  # fields added since the last run then read as their defaults, not as a change
+            old_case = type(spec.case).model_validate(old_case).model_dump(mode="json")
+        except (ValueError, TypeError):  # an older schema: compare the raw values
+            pass
+        before, after = _flat(old_case), _flat(spec.case.model_dump(mode="json"))
         changed = [f"case.{key} {before.get(key)!r} → {after.get(key)!r}" for key in sorted(set(before) | set(after))
                    if before.get(key) != after.get(key)]
         if changed:

@@ -32,6 +32,8 @@ from typing import Any, Literal, Union
 import yaml
 from pydantic import BaseModel, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
+from mics_core.cases.incipient_motion import ForcingProtocol
+
 from . import registry
 from .axes import FLOAT_DIGITS, axis_blocks, canonicalise, combine_axes
 from .case_types.fixed_cylinder import (  # noqa: F401 - re-exported (the spec models' historical home)
@@ -79,10 +81,12 @@ from .models import (  # noqa: F401 - re-exported
 )
 
 SPEC_SCHEMA_VERSION = 1
-
-HELD_PROTOCOLS = ("hold_release", "hold_oscillatory")
-"""Forcing protocols that hold the grain while the flow develops, then release it (docs/method.md §8d)."""
 """Version of the case/study schema; part of every case id (see :mod:`mics_study.sweep`)."""
+
+HELD_PROTOCOLS = tuple(protocol.value for protocol in ForcingProtocol if protocol.holds_grain)
+"""Forcing protocols that hold the grain while the flow develops, then release it (docs/method.md §8d)."""
+WAVE_PROTOCOLS = tuple(protocol.value for protocol in ForcingProtocol if protocol.oscillates)
+"""Forcing protocols whose pressure drop is a wave, r + a sin(2π t/T)."""
 
 CASE_SPECS: dict[str, type[BaseModel]] = {name: entry.model for name, entry in registry.CASE_TYPES.items()}
 """Case type → its pydantic model (from :mod:`mics_study.registry`)."""
@@ -612,7 +616,7 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
             if study.search.method == "interpolation" and study.search.criterion != "held_moment":
                 errors.append(Problem("search.method", "method 'interpolation' interpolates the held moment D_m: it needs "
                                       "criterion 'held_moment' (the other criteria give only moved / did not move)"))
-            if study.search.parameter == "forcing.oscillation_amplitude" and protocol not in ("oscillatory", "hold_oscillatory"):
+            if study.search.parameter == "forcing.oscillation_amplitude" and protocol not in WAVE_PROTOCOLS:
                 errors.append(Problem("search.parameter", "searching the wave amplitude needs case.forcing.protocol 'oscillatory' or "
                                       f"'hold_oscillatory', got '{protocol}'"))
             if study.search.horizon is not None and case.time_step is not None and case.forcing_steps * case.time_step < study.search.horizon and not held:

@@ -4,9 +4,10 @@ Canonical case: the case model dumped with every default filled (JSON mode: enum
 floats canonicalised to 12 significant digits (so 0.1 + 0.2 and 0.3 name the same case; −0.0 → 0.0),
 wrapped as ``{"schema_version", "case_type", "case"}`` and serialised with sorted keys and no
 whitespace. The case id is the first 16 hex digits of its SHA-256. It is stable across key order
-and across runs, and changes when any value (or the schema version) changes. A field marked
-:data:`mics_study.models.ADDED_FIELD` (added after cases of its type were first run) is left out while it
-has its default, so adding it keeps the ids — and the finished results — of existing study directories.
+and across runs, and changes when any value (or the schema version) changes. A field marked :func:`mics_study.models.added_field`
+(added after cases of its type were first run) is left out of the hashed document while it has the value those
+cases used, so adding it keeps the ids — and the finished results — of existing study directories; ``case.json``
+still stores every field.
 """
 
 from __future__ import annotations
@@ -27,20 +28,33 @@ CASE_ID_LENGTH = 16
 
 
 def canonical_case_document(case: BaseModel, case_type: str) -> dict[str, Any]:
-    """The document a case id hashes: schema version, case type and the full canonical case (module docstring)."""
+    """The document a case id hashes: schema version, case type and the canonical case without the added fields at
+    their original value (module docstring)."""
     return {"schema_version": SPEC_SCHEMA_VERSION, "case_type": case_type,
-            "case": canonicalise(_identity_values(case, case.model_dump(mode="json")))}
+            "case": _identity_values(case, canonicalise(case.model_dump(mode="json")))}
 
 
-def _identity_values(model: BaseModel, values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` (the JSON dump of ``model``) without the added fields that have their default, recursively."""
+def stored_case_document(case: BaseModel, case_type: str) -> dict[str, Any]:
+    """What ``case.json`` holds of a case: schema version, case type and every field of the canonical case."""
+    return {"schema_version": SPEC_SCHEMA_VERSION, "case_type": case_type, "case": canonicalise(case.model_dump(mode="json"))}
+
+
+_OMIT = "case_id_omits_value"
+
+
+def _identity_values(model: Any, values: Any) -> Any:
+    """``values`` (the canonical JSON of ``model``) without the added fields that have their original value, in
+    nested models and in sequences of models too."""
+    if isinstance(model, (list, tuple)):
+        return [_identity_values(item, value) for item, value in zip(model, values)]
+    if not isinstance(model, BaseModel):
+        return values
     out = {}
     for name, info in type(model).model_fields.items():
-        value = getattr(model, name)
         extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
-        if extra.get("case_id_omits_default") and value == info.get_default(call_default_factory=True):
+        if _OMIT in extra and values[name] == canonicalise(extra[_OMIT]):
             continue
-        out[name] = _identity_values(value, values[name]) if isinstance(value, BaseModel) else values[name]
+        out[name] = _identity_values(getattr(model, name), values[name])
     return out
 
 
@@ -65,7 +79,7 @@ class PlannedCase:
 
     def document(self) -> dict[str, Any]:
         """What case.json holds."""
-        return {"case_id": self.case_id, **canonical_case_document(self.case, self.case_type), "parameters": canonicalise(self.parameters)}
+        return {"case_id": self.case_id, **stored_case_document(self.case, self.case_type), "parameters": canonicalise(self.parameters)}
 
 
 def make_case(base: BaseModel, case_type: str, overrides: dict[str, Any]) -> PlannedCase:
@@ -119,6 +133,7 @@ __all__ = [
     "canonical_case_document",
     "canonical_json",
     "combine_axes",
+    "stored_case_document",
     "expand_study",
     "make_case",
     "planned_from_document",

@@ -85,7 +85,7 @@ SEARCH_COLUMNS = {
     "width": ("float64", "1", "upper - lower"),
     "relative_width": ("float64", "1", "(upper - lower) / upper"),
     "critical_ratio_estimate": ("float64", "1", "midpoint of the final bracket"),
-    "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release)"),
+    "critical_shields_lower": ("float64", "1", "pressure_drop_ratio searches: lower x s/(s-1) H/L (exact steady theta for hold_release; NaN for the wave protocols, whose ratio is a mean)"),
     "critical_shields_upper": ("float64", "1", "upper x s/(s-1) H/L"),
     "critical_shields_estimate": ("float64", "1", "midpoint x s/(s-1) H/L"),
     "critical_ratio_interpolated": ("float64", "1", "held_moment: the searched value (ratio r, or wave amplitude a) where D_m, linear between the bracket ends, is 0 (NaN otherwise)"),

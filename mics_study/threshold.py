@@ -4,8 +4,9 @@ For every case of the sweep (the swept values define a *group*; the searched par
 the search looks for the smallest value of ``search.parameter`` — the pressure-drop ratio r = ΔP/(ρ_s g d) by
 default, or the wave amplitude ``forcing.oscillation_amplitude`` — at which the grain moves:
 
-* ``hold_release`` protocol (horizon-free): the released grain **leaves its pocket** — onset C1 *and* release C2
-  within the release window W (the run's length; ``horizon`` [s], if given, shortens it);
+* the held protocols ``hold_release`` and ``hold_oscillatory`` (horizon-free): the released grain **leaves its
+  pocket** — onset C1 *and* release C2 within the release window W (the run's length; ``horizon`` [s], if given,
+  shortens it);
 * ``hold_release`` with ``search.criterion: held_moment`` (horizon- and window-free): the **held grain's steady
   moment balance** about its downstream contact tips it, D_m = D − 2 m_f/d ≥ 0 at the end of the hold (the
   statistic ``hold_rolling_criterion_with_torque``); the limit W → ∞ of ``left_pocket``. The bracket's two D_m
@@ -32,7 +33,7 @@ content hash, so an interrupted search resumes by running it again (the bisectio
 cases are reused). A failed run (including a hold that never became steady, ``not_steady``) stops its group with
 status ``failed`` and the run's reason. With ``parameter: pressure_drop_ratio`` the bracket is also given as a
 Shields number, θ = r s/(s − 1) · H/L — exact for hold_release (steady bed stress ΔP H/L), the quasi-steady
-value otherwise. ``search.json`` in the study directory records every group's bracket and runs.
+value otherwise; not for the wave protocols, whose r is only the mean. ``search.json`` in the study directory records every group's bracket and runs.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from .extract import as_float, rolled_within
-from .spec import HELD_PROTOCOLS, StudySpec
+from .spec import HELD_PROTOCOLS, WAVE_PROTOCOLS, StudySpec
 from .sweep import PlannedCase, combine_axes, make_case
 
 
@@ -55,7 +56,7 @@ def expected_runs(lower: float, upper: float, tolerance: float) -> int:
 
 
 LEFT_POCKET = "left_pocket"
-"""Criterion of hold_release: C1 and C2 within the release window (and within the horizon, if given)."""
+"""Criterion of the held protocols: C1 and C2 within the release window (and within the horizon, if given)."""
 ONSET_WITHIN_HORIZON = "onset_within_horizon"
 """Criterion of the other protocols: C1 within the horizon."""
 HELD_MOMENT = "held_moment"
@@ -65,7 +66,8 @@ BISECTION = "bisection"
 INTERPOLATION = "interpolation"
 """Search method (held_moment only): the interpolated root of D_m ± δ each round (module docstring)."""
 HELD_MOMENT_STATISTIC = "hold_rolling_criterion_with_torque"
-"""The run statistic the held-moment criterion reads: D_m/|F_G| of the held steady force and torque [1]."""
+"""The run statistic the held-moment criterion reads: D_m/|F_G| of the held grain's force and torque (the steady
+hold's; a wave hold's largest over a period) [1]."""
 
 
 def moved(events: Mapping[str, Any], criterion: str, horizon: float | None,
@@ -86,8 +88,8 @@ def moved(events: Mapping[str, Any], criterion: str, horizon: float | None,
 
 
 def interpolated_root(runs: list[Mapping[str, Any]], lower: float, upper: float) -> float:
-    """Linear interpolation of the held moment D_m(r) between the bracket ends' runs: the r with D_m = 0
-    (NaN when an end has no finite D_m) [1]."""
+    """Linear interpolation of the held moment D_m between the bracket ends' runs: the searched value (r or a) with
+    D_m = 0 (NaN when an end has no finite D_m) [1]."""
     margins = {run["value"]: as_float(run.get("held_moment")) for run in runs if run.get("state") == "done"}
     low, high = margins.get(lower, math.nan), margins.get(upper, math.nan)
     if not (math.isfinite(low) and math.isfinite(high)) or high == low:
@@ -200,15 +202,16 @@ class SearchGroup:
                 "method": self.method, "interpolated": self.interpolated(), "runs": self.runs}
 
     def interpolated(self) -> float:
-        """held_moment: the linearly interpolated root of D_m(r) in the final bracket (NaN otherwise) [1]."""
+        """held_moment: the linearly interpolated root of D_m in the final bracket (NaN otherwise) [1]."""
         if self.criterion != HELD_MOMENT or self.status != "converged":
             return math.nan
         return interpolated_root(self.runs, self.lower, self.upper)
 
 
 def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tuple[str, float]:
-    """The search criterion of a group's case (hold_release → left_pocket) and θ/r = s/(s − 1) H/L. (The grain's
-    D_gr and protocol for the tables are read from the runs' cases by :mod:`mics_study.tables`.)"""
+    """The search criterion of a group's case (held protocols → left_pocket) and θ/r = s/(s − 1) H/L (NaN for the wave
+    protocols: their r is a mean, not the flow's θ). (The grain's D_gr and protocol for the tables are read from the
+    runs' cases by :mod:`mics_study.tables`.)"""
     planned = make_case(study.case, study.case_type, dict(assignment))
     case = planned.case.model_dump(mode="json") if hasattr(planned.case, "model_dump") else dict(planned.case)
     forcing = (case.get("forcing") or {}).get("protocol", "impulsive")
@@ -220,6 +223,8 @@ def _criterion_and_factor(study: StudySpec, assignment: Mapping[str, Any]) -> tu
         criterion = study.search.criterion
     s = as_float(case.get("specific_gravity"))
     factor = s / (s - 1.0) * as_float(case.get("domain_height")) / as_float(case.get("domain_length")) if s > 1.0 else math.nan
+    if forcing in WAVE_PROTOCOLS:
+        factor = math.nan
     return criterion, factor
 
 

@@ -3,10 +3,10 @@
 #
 # Protocol hold_oscillatory: the grain settles in still water and is held where it settled while the wave drives
 # the flow, until the flow and the held grain's moment balance repeat from one period to the next (domain momentum
-# within 1 % of itself, D_m/|F_G| within 0.002), then released at a period end and watched for W = 60 √(d/g)
+# within 1 % of itself, D_m/|F_G| within 2e-4), then released at a period end and watched for W = 60 √(d/g)
 # (long enough to pass the phase of the held D_m's peak, ≈ 0.32–0.37 T, for every T here).
 # Criterion held_moment: the grain moves when the largest D_m of the held grain over a period is ≥ 0 (the upstream
-# contact opens at the wave's crest) — no horizon, no count of waves. The search interpolates the root of the peak
+# contact opens at the wave's worst phase, just after its crest) — no horizon, no count of waves. The search interpolates the root of the peak
 # D_m(a) between the bracket ends (± 0.4 × 2 %). As T → ∞ the wave is quasi-steady and a_c → r_c − r = 0.0276.
 # Grain as studies/threshold.yaml's first (d = 1 cm, s = 2.5, ν = 1e-3 m²/s: D_gr = 2.45), 8 cells per d.
 # (studies/threshold_waves_horizon.yaml is the older, horizon-bound version: C1 within 60 √(d/g).)

@@ -18,7 +18,8 @@ from mics_core.cases.incipient_motion import (PROTOCOL_STATISTICS, ForcingProtoc
                                               IncipientMotionCase, SteadinessNotReached, build, forcing_schedule,
                                               protocol_statistics, quasi_steady_shields, run)
 from mics_core.cases import incipient_diagnostics as diagnostics
-from mics_core.steadiness import SteadinessCriterion, check_periodicity, check_steadiness, exponential_pass_time
+from mics_core.steadiness import (SteadinessCriterion, check_periodicity, check_steadiness, exponential_pass_time,
+                                  last_period_peak)
 
 # a small viscous case (D_gr ≈ 2.5) that becomes steady within a few hundred steps: 4 cells per d, H = 3 d
 TINY = IncipientMotionCase(kinematic_viscosity=1e-3, cells_per_diameter=4, domain_height=3.0, pressure_drop_ratio=0.2,
@@ -71,6 +72,8 @@ def test_bad_forcing_settings_are_rejected():
         ForcingSettings(release_window=-1.0)
     with pytest.raises(ValueError, match="check_interval"):
         ForcingSettings(check_interval=0)
+    with pytest.raises(ValueError, match="max_hold_time .* must be at least two wave periods"):
+        ForcingSettings(protocol=ForcingProtocol.HOLD_OSCILLATORY, oscillation_period=20.0, max_hold_time=39.0)
 
 
 # -- the steadiness criterion on synthetic series -------------------------------------------------------------------
@@ -142,6 +145,17 @@ def test_periodicity_never_fires_on_a_drift_or_a_growing_oscillation():
         check_periodicity(time, growing, 0.0, 1e-2)
 
 
+def test_the_peak_of_the_last_period_and_its_phase():
+    """last_period_peak: the largest value among t_end − T < t ≤ t_end only (an earlier, larger transient is ignored),
+    and its phase (t mod T)/T."""
+    period = 2.0
+    time = np.linspace(0.0, 10.0, 10001)
+    values = np.sin(2 * np.pi * (time / period - 0.1)) + 3.0 * (time < 4.0)  # crest at phase 0.35
+    index, phase = last_period_peak(time, values, period)
+    assert 8.0 < time[index] <= 10.0 and values[index] == pytest.approx(1.0, abs=1e-6)
+    assert phase == pytest.approx(0.35, abs=1e-3)
+
+
 # -- hold and release in a real run ---------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def held_then_released():
@@ -200,7 +214,7 @@ def test_hold_oscillatory_holds_until_periodic_and_releases_in_phase(held_in_a_w
     hold, setup, series = result.hold, result.setup, result.time_series
     period, dt = 2.0 * setup.time_scale, setup.time_step
     periods = hold.time / period
-    assert periods >= 3.0 and periods - math.floor(periods) < dt / period + 1e-9  # just past a period end
+    assert periods >= 2.0 and periods - math.floor(periods) < dt / period + 1e-9  # just past a period end
     assert math.isnan(hold.stress_imbalance) and hold.flux_drift <= 0.01 and hold.moment_change <= 0.005
     assert 0.0 <= hold.peak_phase < 1.0
     assert series["velocity_x"][0] == 0.0 and series["velocity_y"][0] == 0.0  # row 0: still held
@@ -230,9 +244,13 @@ def test_a_wave_of_zero_amplitude_holds_to_the_steady_moment_balance():
 
 
 def test_a_wave_hold_that_cannot_become_periodic_says_so():
-    case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=2.0, max_hold_time=3.0)
-    with pytest.raises(SteadinessNotReached, match=r"holding: the oscillating flow around the held grain is not periodic "
-                                                    r"after .* wave period 2 .* \(tolerance 0.01\) .* \(tolerance 0.002\)"):
+    """Held for 2.25 periods: one periodicity test (at 2 T, the flow still spinning up) fails, and the error gives its
+    measured changes (finite numbers, not NaN) against the tolerances."""
+    case = _with(ForcingProtocol.HOLD_OSCILLATORY, oscillation_amplitude=0.1, oscillation_period=2.0, max_hold_time=4.5)
+    number = r"[0-9][0-9.e+-]*"
+    with pytest.raises(SteadinessNotReached, match=(r"holding: the oscillating flow around the held grain is not periodic "
+                                                    rf"after .* wave period 2 .* changes by {number} of itself \(tolerance 0.01\) "
+                                                    rf"and the held D_m/\|F_G\| by {number} \(tolerance 0.0002\)")):
         run(case)
 
 

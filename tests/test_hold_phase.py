@@ -130,10 +130,13 @@ def test_hold_cache_is_kept_through_a_changing_pressure_drop_and_matches_the_gen
     for run in (fast, general, direct):
         run.forcing = wave
     drops = set()
+    k = SETUP.mobile_index
     for step in range(30):
         ra, rb = _step(fast), _step(general)
-        _step(direct)
+        rd = _step(direct)
         _assert_same(fast, general, ra, rb)
+        np.testing.assert_allclose(rd.forces.fluid_force[k], ra.forces.fluid_force[k], rtol=1e-6,
+                                   atol=1e-6 * np.abs(ra.forces.fluid_force[k]).max())  # DIRECT: to the solver's tolerance
         drops.add(fast.workspace.constraint.hold.boundaries.pressure_drop[0])
         if step == 0:
             first, factorisation = fast.workspace.constraint.hold, direct.workspace.constraint.hold.direct

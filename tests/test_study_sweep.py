@@ -29,12 +29,14 @@ def test_case_id_is_independent_of_key_order_and_of_defaults_being_spelled_out()
     assert len(identifier(CASE)) == 16
 
 
-def test_a_field_added_later_keeps_the_ids_of_finished_cases_at_its_default():
-    """A field marked ADDED_FIELD is left out of the hashed document while it has its default, so the id is the one
-    the case had before the field existed; any other value enters the id."""
+def test_a_field_added_later_keeps_the_ids_of_finished_cases_at_its_original_value():
+    """A field marked added_field(v) is left out of the hashed document while it has the value v (compared after the
+    case id's rounding, in nested models and sequences of models too), so the id is the one the case had before the
+    field existed. Any other value enters the id — also a later default that differs from v. case.json stores it."""
     from pydantic import BaseModel, Field
 
-    from mics_study.models import ADDED_FIELD, MODEL_CONFIG
+    from mics_study.models import MODEL_CONFIG, added_field
+    from mics_study.sweep import PlannedCase
 
     class Before(BaseModel):
         model_config = MODEL_CONFIG
@@ -43,16 +45,37 @@ def test_a_field_added_later_keeps_the_ids_of_finished_cases_at_its_default():
     class After(BaseModel):
         model_config = MODEL_CONFIG
         rate: float = 1.0
-        tolerance: float = Field(0.002, json_schema_extra=ADDED_FIELD)
+        tolerance: float = Field(0.3, json_schema_extra=added_field(0.3))
+
+    class NewDefault(BaseModel):  # the default changed later: such cases must not reuse the old ones
+        model_config = MODEL_CONFIG
+        rate: float = 1.0
+        tolerance: float = Field(0.5, json_schema_extra=added_field(0.3))
+
+    class OuterBefore(BaseModel):
+        model_config = MODEL_CONFIG
+        inner: Before = Field(default_factory=Before)
+        items: tuple[Before, ...] = (Before(), Before(rate=2.0))
+
+    class OuterAfter(BaseModel):
+        model_config = MODEL_CONFIG
+        inner: After = Field(default_factory=After)
+        items: tuple[After, ...] = (After(), After(rate=2.0))
 
     assert case_identifier(After()) == case_identifier(Before())
-    assert case_identifier(After(tolerance=0.003)) != case_identifier(Before())
+    assert case_identifier(After(tolerance=0.1 + 0.2)) == case_identifier(Before())  # the id's rounding
+    assert case_identifier(After(tolerance=0.31)) != case_identifier(Before())
     assert case_identifier(After(rate=2.0)) == case_identifier(Before(rate=2.0))
+    assert case_identifier(NewDefault()) != case_identifier(Before())
+    assert case_identifier(OuterAfter()) == case_identifier(OuterBefore())
+    assert case_identifier(OuterAfter(items=(After(tolerance=0.4),))) != case_identifier(OuterBefore(items=(Before(),)))
+    stored = PlannedCase(case_identifier(After()), "incipient_motion", After()).document()
+    assert stored["case"] == {"rate": 1.0, "tolerance": 0.3}
 
 
 def test_the_default_incipient_motion_case_keeps_its_id():
     """The id every finished study directory relies on. If this fails, a change has renamed every finished case
-    (users' studies would re-run from nothing): mark new fields ADDED_FIELD, or change the id only on purpose."""
+    (users' studies would re-run from nothing): mark new fields added_field(value), or change the id only on purpose."""
     assert identifier({}) == "89adce0e13c9384d"
 
 

@@ -28,7 +28,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ("threshold", "threshold_window", "held_moment_release", "threshold_convergence", "threshold_convergence_24",
            "threshold_convergence_window10",
-           "threshold_ramp", "threshold_waves", "threshold_waves_horizon", "shields_curve")
+           "threshold_ramp", "threshold_waves_horizon", "threshold_waves", "shields_curve")  # the wave table reads both
 
 
 def run(study: str) -> Path:

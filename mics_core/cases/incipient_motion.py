@@ -31,7 +31,8 @@ from ..grid import Grid
 from ..parameters import ContactParameters, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
 from ..scene import Scene, discs_from
 from ..simulation import SimulationDiverged
-from ..steadiness import PeriodicityCheck, SteadinessCheck, SteadinessCriterion, check_periodicity, check_steadiness
+from ..steadiness import (PeriodicityCheck, SteadinessCheck, SteadinessCriterion, check_periodicity, check_steadiness,
+                          last_period_peak)
 from ..state import FlowState, ParticleSet
 
 
@@ -111,7 +112,11 @@ class ForcingSettings:
         momentum from one period to the next, relative to its largest magnitude.
     moment_tolerance : HOLD_OSCILLATORY: the largest change of the held grain's D_m/|F_G| from one period to the
         next [1] (with ``flux_tolerance``, the periodicity test of :func:`mics_core.steadiness.check_periodicity`).
-    max_hold_time : HOLD_RELEASE, HOLD_OSCILLATORY: give up (``SteadinessNotReached``) after holding this long [√(d/g)].
+        Default 2e-4: a transient decaying over τ still has ≈ change · e^{−T/τ}/(1 − e^{−T/τ}) to go, ≈ 3× the change
+        for T = τ/3, so 2e-4 keeps that below ≈ 0.2 % of a threshold amplitude (dD_m/da ≳ 2), a tenth of the
+        search's 2 %.
+    max_hold_time : HOLD_RELEASE, HOLD_OSCILLATORY: give up (``SteadinessNotReached``) after holding this long [√(d/g)]
+        (HOLD_OSCILLATORY: at least two wave periods, the least the periodicity test needs).
     check_interval : HOLD_RELEASE: test steadiness every this many steps (HOLD_OSCILLATORY tests at every period end).
     """
 
@@ -125,7 +130,7 @@ class ForcingSettings:
     flux_tolerance: float = 0.01
     max_hold_time: float = 200.0
     check_interval: int = 50
-    moment_tolerance: float = 0.002
+    moment_tolerance: float = 2e-4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "protocol", ForcingProtocol(self.protocol))
@@ -139,6 +144,9 @@ class ForcingSettings:
             raise ValueError(f"forcing.ramp_rate must be positive and finite, got {self.ramp_rate}")
         if self.check_interval < 1:
             raise ValueError(f"forcing.check_interval must be ≥ 1 step, got {self.check_interval}")
+        if self.protocol is ForcingProtocol.HOLD_OSCILLATORY and self.max_hold_time < 2.0 * self.oscillation_period:
+            raise ValueError(f"forcing.max_hold_time ({self.max_hold_time:g} √(d/g)) must be at least two wave periods "
+                             f"(2 × {self.oscillation_period:g} √(d/g)): periodicity compares one period with the one before")
 
 
 @dataclass(frozen=True)
@@ -652,16 +660,16 @@ PROTOCOL_STATISTICS: dict[str, str] = {
     "ratio_at_onset": "1 (ΔP(t_C1)/(ρ_s g d))",
     "quasi_steady_shields_at_onset": "1 (ΔP(t_C1) H/(L (ρ_s − ρ_f) g d))",
     "onset_wave_period": "1 (index of the wave period holding t_C1, counted from the forcing start (the release), oscillatory protocols only)",
-    "hold_time_normalised": "1 (hold duration/sqrt(d/g), hold_release only)",
-    "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), hold_release only)",
+    "hold_time_normalised": "1 (hold duration/sqrt(d/g), held protocols only)",
+    "hold_shields": "1 (steady θ = ΔP H/(L (ρ_s − ρ_f) g d), held protocols only; hold_oscillatory: of the mean ΔP)",
     "hold_stress_imbalance": "1",
     "hold_flux_drift": "1",
     "quasi_steady_shields_at_moment_balance": "1 (ΔP(t_D_torque) H/(L (ρ_s − ρ_f) g d): when D_m first turns positive)",
     "budget_shields_at_moment_balance": "1 (the momentum-budget θ the flow exerts at t_D_torque)",
-    "hold_drag_normalised": "1 (F_D/|F_G| on the held grain at the end of the hold, hold_release only)",
+    "hold_drag_normalised": "1 (F_D/|F_G| on the held grain in the last held step, held protocols only; hold_oscillatory: in the step of the largest D_m)",
     "hold_lift_normalised": "1 (F_L/|F_G|, ditto)",
     "hold_torque_normalised": "1 (2 m_f/(d |F_G|), ditto)",
-    "hold_rolling_criterion": "1 (D/|F_G| of the held steady force)",
+    "hold_rolling_criterion": "1 (D/|F_G| of that held force)",
     "hold_rolling_criterion_with_torque": "1 (D_m/|F_G| of the held steady force and torque; > 0: the steady flow tips the grain; hold_oscillatory: the largest over the last period)",
     "hold_peak_phase": "1 (hold_oscillatory: (t mod T)/T where the held D_m is largest, 0 = ΔP rising through its mean)",
     "hold_moment_change": "1 (hold_oscillatory: largest change of the held D_m/|F_G| from one period to the next)",
@@ -678,11 +686,11 @@ def forcing_schedule(case: IncipientMotionCase, setup: IncipientMotionSetup, hol
     if settings.protocol is ForcingProtocol.RAMP:
         return Forcing(pressure_drop_x=Ramp(rate=settings.ramp_rate * unit / setup.time_scale, final=setup.pressure_drop))
     if settings.protocol.oscillates:
-        return Forcing(pressure_drop_x=wave(case, setup, start=-(hold.time if hold is not None else 0.0)))
+        return Forcing(pressure_drop_x=wave_pressure_drop(case, setup, start=-(hold.time if hold is not None else 0.0)))
     return Forcing.constant_pressure_drop(setup.pressure_drop)
 
 
-def wave(case: IncipientMotionCase, setup: IncipientMotionSetup, start: float = 0.0) -> Sinusoid:
+def wave_pressure_drop(case: IncipientMotionCase, setup: IncipientMotionSetup, start: float = 0.0) -> Sinusoid:
     """ΔP(t) = ρ_s g d [r + a sin(2π (t − start)/T)] of the oscillatory protocols [Pa]; ``start`` [s]."""
     settings = case.forcing
     return Sinusoid(mean=setup.pressure_drop, amplitude=settings.oscillation_amplitude * pressure_drop_of(case, 1.0),
@@ -771,11 +779,19 @@ def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase,
     torque = float(outcome.report.forces.fluid_torque[m])
     particles = simulation.particles
     alpha = float(_diag.pivot_angle(particles.position[m], particles.position[setup.downstream_index], grid.length_x))
-    criterion = float(_diag.rolling_criterion(drag, lift, weight, alpha)) / weight
+    criterion, balance = moment_balance(drag, lift, torque, weight, alpha, d)
     hold = HoldReport(outcome.steps, simulation.state.time, check.stress_imbalance, check.flux_drift, stress,
-                      quasi_steady_shields(case, setup.pressure_drop), budget, drag, lift, torque, criterion,
-                      criterion - 2.0 * torque / (d * weight))
+                      quasi_steady_shields(case, setup.pressure_drop), budget, drag, lift, torque, float(criterion),
+                      float(balance))
     return hold, outcome.report
+
+
+def moment_balance(drag, lift, torque, weight: float, pivot_angle: float, diameter: float):
+    """(D/|F_G|, D_m/|F_G|) of the held grain: D = F_D cos α + (F_L − F_G) sin α about the downstream contact and
+    D_m = D − 2 m_f/d with the fluid torque m_f (docs/method.md §8d). ``drag``, ``lift`` [N/m] and ``torque`` [N m/m]
+    may be arrays; ``weight`` |F_G| [N/m], ``pivot_angle`` α [rad], ``diameter`` d [m]."""
+    rolling = _diag.rolling_criterion(drag, lift, weight, pivot_angle) / weight
+    return rolling, rolling - 2.0 * np.asarray(torque, dtype=float) / (diameter * weight)
 
 
 def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCase, setup: IncipientMotionSetup,
@@ -791,17 +807,23 @@ def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCas
     m, d, weight = setup.mobile_index, case.particle_diameter, abs(setup.submerged_weight)
     simulation.hold([m])
     simulation.restart_clock()
-    forcing = wave(case, setup)
+    forcing = wave_pressure_drop(case, setup)
     simulation.forcing = Forcing(pressure_drop_x=forcing)
     period = forcing.period
     particles = simulation.particles
     alpha = float(_diag.pivot_angle(particles.position[m], particles.position[setup.downstream_index], grid.length_x))
     times, momenta, drags, lifts, torques = [], [], [], [], []
+    if simulation.last_report is not None:  # t = 0: the settled state (its last step), so the test can run at 2T
+        times.append(0.0)
+        momenta.append(_diag.domain_momentum_x(simulation.state.velocity, simulation.state.density, grid))
+        drags.append(float(simulation.last_report.forces.fluid_force[m, 0]))
+        lifts.append(float(simulation.last_report.forces.fluid_force[m, 1]))
+        torques.append(float(simulation.last_report.forces.fluid_torque[m]))
     ends = [2]  # the next period end to test at (the test needs two whole periods)
     last = [(PeriodicityCheck(False, math.nan), PeriodicityCheck(False, math.nan))]
 
     def moment(drag, lift, torque):
-        return (_diag.rolling_criterion(drag, lift, weight, alpha) - 2.0 * np.asarray(torque) / d) / weight
+        return moment_balance(drag, lift, torque, weight, alpha, d)[1]
 
     def periodic(sim, report) -> bool:
         times.append(sim.state.time)
@@ -830,16 +852,14 @@ def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCas
             f"and the held D_m/|F_G| by {balance.change:.3g} (tolerance {settings.moment_tolerance:g})")
     simulation.release_held()
     t = np.asarray(times)
-    last_period = t > t[-1] - period
-    balances = moment(np.asarray(drags), np.asarray(lifts), np.asarray(torques))
-    peak = int(np.flatnonzero(last_period)[np.argmax(balances[last_period])])
+    peak, phase = last_period_peak(t, moment(np.asarray(drags), np.asarray(lifts), np.asarray(torques)), period)
     stress = setup.pressure_drop * grid.length_y / grid.length_x  # the period mean of ΔP H/L
     momentum_then = float(np.interp(t[-1] - period, t, np.asarray(momenta)))
     budget = stress - (momenta[-1] - momentum_then) / (period * grid.length_x)  # period-mean (ΔP H − dP_x/dt)/L
-    criterion = float(_diag.rolling_criterion(drags[peak], lifts[peak], weight, alpha)) / weight
+    criterion, balance_at_peak = moment_balance(drags[peak], lifts[peak], torques[peak], weight, alpha, d)
     hold = HoldReport(outcome.steps, simulation.state.time, math.nan, flux.change, stress,
                       quasi_steady_shields(case, setup.pressure_drop), budget, drags[peak], lifts[peak], torques[peak],
-                      criterion, float(balances[peak]), float(math.fmod(t[peak], period) / period), balance.change)
+                      float(criterion), float(balance_at_peak), phase, balance.change)
     return hold, outcome.report
 
 

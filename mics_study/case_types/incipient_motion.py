@@ -57,7 +57,7 @@ from mics_core.parameters import GravityPlacement
 from .. import extract
 from ..columns import IDENTITY_COLUMNS, STRING, apply_dtypes, flatten, identity_row, long_frame, parameter_columns
 from ..extract import soulsby_whitehouse
-from ..models import (ADDED_FIELD, MODEL_CONFIG, CaseSize, ContactSpec, CoreSetup, Integer, Number, Problem, PressureSpec,
+from ..models import (MODEL_CONFIG, added_field, CaseSize, ContactSpec, CoreSetup, Integer, Number, Problem, PressureSpec,
                       format_number as _g)
 from .base import CaseType, ReportContext, group_label, groups
 
@@ -115,7 +115,7 @@ class ForcingSpec(BaseModel):
     flux_tolerance: Number = Field(_CORE_FORCING.flux_tolerance, gt=0, lt=1, description="hold_release: the flux may change by at most this fraction over the window; hold_oscillatory: the domain momentum by at most this fraction of itself from one period to the next [1].")
     max_hold_time: Number = Field(_CORE_FORCING.max_hold_time, gt=0, description="hold_release, hold_oscillatory: give up (failure 'not_steady') after holding this long [√(d/g)].")
     check_interval: Integer = Field(_CORE_FORCING.check_interval, ge=1, description="hold_release: test steadiness every this many steps [1] (hold_oscillatory tests at every period end).")
-    moment_tolerance: Number = Field(_CORE_FORCING.moment_tolerance, gt=0, lt=1, json_schema_extra=ADDED_FIELD, description="hold_oscillatory: the held grain's moment balance D_m/|F_G| may change by at most this from one period to the next [1].")
+    moment_tolerance: Number = Field(_CORE_FORCING.moment_tolerance, gt=0, lt=1, json_schema_extra=added_field(0.0002), description="hold_oscillatory: the held grain's moment balance D_m/|F_G| may change by at most this from one period to the next [1].")
 
     def to_core(self) -> ForcingSettings:
         return ForcingSettings(**dict(self))
@@ -199,7 +199,7 @@ def contact_duration(case: IncipientMotionCaseSpec) -> float:
 
 
 def case_size(case: IncipientMotionCaseSpec) -> CaseSize:
-    """(L N)(H N) cells; forcing_steps (hold_release: the longest hold plus the release window) plus at most
+    """(L N)(H N) cells; forcing_steps (held protocols: the longest hold plus the release window) plus at most
     settling.max_time/Δt settling steps."""
     n = case.cells_per_diameter
     cells = round(case.domain_length * n) * round(case.domain_height * n)
