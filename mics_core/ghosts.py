@@ -151,15 +151,19 @@ class GhostPlans:
     def __init__(self, grid: Grid, boundaries: BoundaryConditions) -> None:
         self.grid = grid
         self._boundaries = None
+        self._sides = None
         self.update(boundaries)
 
     def update(self, boundaries: BoundaryConditions) -> None:
-        """Switch to ``boundaries`` (cheap if they equal the current ones)."""
+        """Switch to ``boundaries`` (cheap if their sides equal the current ones: the plans do not depend on the
+        pressure drop, which a wave changes every step)."""
         if boundaries is self._boundaries:
             return
-        if self._boundaries is None or boundaries != self._boundaries:
+        sides = (boundaries.x_low, boundaries.x_high, boundaries.y_low, boundaries.y_high)
+        if self._sides is None or sides != self._sides:
             self.velocity = velocity_plan(self.grid, boundaries)
             self.scalar = scalar_plan(self.grid, boundaries)
+            self._sides = sides
         self._boundaries = boundaries
 
 

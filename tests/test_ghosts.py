@@ -6,7 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
-from mics_core.boundary import BoundaryConditions, BoundaryKind, InletProfile, Side
+from mics_core.boundary import BoundaryConditions, BoundaryKind, Edge, InletProfile, Side
 from mics_core.ghosts import fill_scalar_ghosts, fill_velocity_ghosts, inlet_profile
 from mics_core.grid import GHOST as G, Grid
 
@@ -130,3 +130,21 @@ def test_periodic_corners_wrap_both_axes():
     ii = (np.arange(GRID.padded_shape[0]) - G) % GRID.nx
     jj = (np.arange(GRID.padded_shape[1]) - G) % GRID.ny
     np.testing.assert_array_equal(f, interior[np.ix_(ii, jj)])
+
+
+def test_ghost_plans_are_kept_when_only_the_pressure_drop_changes():
+    """A wave changes ΔP every step: the plans (which do not use it) are kept; a new wall speed rebuilds them."""
+    from mics_core.ghosts import GhostPlans
+
+    grid = Grid(8, 6, 1.0, 1.0)
+    base = BoundaryConditions.periodic_channel(lid=Side.no_slip(0.0), pressure_drop=1.0)
+    plans = GhostPlans(grid, base)
+    velocity, scalar = plans.velocity, plans.scalar
+    plans.update(base.with_pressure_drop(2.5))
+    assert plans.velocity is velocity and plans.scalar is scalar
+    plans.update(base.with_side(Edge.Y_HIGH, Side.no_slip(0.3)))
+    assert plans.velocity is not velocity
+    field = np.zeros((2,) + grid.padded_shape)
+    plans.velocity.fill(field)
+    np.testing.assert_allclose(field, fill_velocity_ghosts(np.zeros_like(field), grid,
+                                                           base.with_side(Edge.Y_HIGH, Side.no_slip(0.3))))
