@@ -10,7 +10,7 @@
 # D_m(a) between the bracket ends (± 0.4 × 2 %). As T → ∞ the wave is quasi-steady and a_c → r_c − r = 0.0276.
 # Grain as studies/threshold.yaml's first (d = 1 cm, s = 2.5, ν = 1e-3 m²/s: D_gr = 2.45), 8 cells per d.
 # (studies/threshold_waves_horizon.yaml is the older, horizon-bound version: C1 within 60 √(d/g).)
-#   mics-study run studies/threshold_waves.yaml          (5 groups × 5–7 runs, ≈ 25 min on 2 cores)
+#   mics-study run studies/threshold_waves.yaml          (5 groups × 4–7 runs, ≈ 18 min on 2 cores)
 name: threshold_waves
 study_type: threshold_search
 description: Critical wave amplitude per period (hold_oscillatory, held-moment criterion), horizon-free.
