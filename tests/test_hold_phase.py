@@ -207,3 +207,31 @@ def test_all_fixed_contact_shortcut_matches_the_sub_step_kernel(monkeypatch):
         assert getattr(a.contacts, name).shape == getattr(b.contacts, name).shape, name
     np.testing.assert_array_equal(particles.position, kernel_particles.position)
     assert len(state_a) == len(state_b) == 0
+
+
+def test_hold_cache_follows_a_scheduled_inlet_speed():
+    """A held cylinder whose inlet speed ramps every step: the cache is kept and refreshes its inlet arrays, and the
+    flow and forces stay the general step's bit for bit (ITERATIVE)."""
+    from mics_core.boundary import Edge
+    from mics_core.cases.fixed_cylinder import FixedCylinderCase, build as build_cylinder
+    from mics_core.forcing import Ramp
+
+    setup = build_cylinder(FixedCylinderCase(reynolds=20, cells_per_diameter=4, upstream=2, downstream=4, height=4))
+    speed = setup.boundaries.x_low.inlet_velocity
+    ramp = Forcing(inlet_velocity={Edge.X_LOW: Ramp(rate=0.2 * speed / (20 * setup.settings.time_step), initial=speed)})
+    runs = []
+    for fast in (True, False):
+        definition = setup.scene().with_changes(forcing=ramp, coupling=CouplingSettings(
+            held_pressure_solve=HeldPressureSolve.ITERATIVE, mobile_pressure_solve=MobilePressureSolve.ITERATIVE))
+        simulation = CoupledSimulation(definition)
+        simulation.workspace.constraint.hold_cache = fast
+        runs.append(simulation)
+    fast, general = runs
+    for step in range(20):
+        _assert_same(fast, general, _step(fast), _step(general))
+        if step == 0:
+            first = fast.workspace.constraint.hold
+    cache = fast.workspace.constraint.hold
+    assert cache is first
+    assert cache.inlet_speed[0, 0] == pytest.approx(ramp.inlet_velocity[Edge.X_LOW](fast.state.time), rel=1e-12)
+    assert cache.inlet_speed[0, 0] > 1.15 * speed
