@@ -425,8 +425,9 @@ class HoldCache:
     every step. It is rebuilt whenever :meth:`matches` fails: other positions, diameters or densities, other boundary
     kinds, fluid, Δt, face interpolation, preconditioner or coupling settings, or a mixture ρ or μ on the grid that
     is not the one the cache was built with. Boundary *data* that a forcing schedule changes every step (the mean
-    pressure drop, inlet speeds) do not rebuild it: :meth:`use_boundaries` refreshes the little that depends on them. The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its
-    own (the shared one is re-discretised by every other projection), so its operator can be kept; with
+    pressure drop, inlet speeds) do not rebuild it: :meth:`use_boundaries` refreshes the little that depends on them.
+    The projection uses a :class:`~mics_core.pressure.PressureWorkspace` of its own (the shared one is re-discretised
+    by every other projection), so its operator can be kept; with
     ``HeldPressureSolve.DIRECT`` (the default) that operator is also factored once (``direct``, a
     :class:`~mics_core.linear.direct.DirectPoissonSolver`), rebuilt with the cache.
     """
@@ -440,7 +441,6 @@ class HoldCache:
         self.position = particles.position.copy()
         self.diameter = particles.diameter.copy()
         self.particle_density = particles.density.copy()
-        self.boundaries = boundaries
         self.fluid = fluid
         self.time_step = dt
         self.face_interpolation = settings.face_interpolation
