@@ -107,6 +107,41 @@ def test_coarse_confined_cylinder_constrained_force_against_the_control_volume_b
     assert abs(r.mean_lift) < 0.05
 
 
+def test_held_cylinder_steady_state_is_a_fixed_point_to_the_divergence_tolerance():
+    """Issue 9 item 7: a converged held cylinder changes by < 1e-8 (relative) from one step to the next.
+
+    Coarse confined cylinder (Re 20, 8 cells per d, constrained coupling), 100 d/U = 3200 steps, at a tight
+    D₀ = 1e-10 U/Δx (the cavity test's is 1.6e-10 U/Δx). What is left from step to step is the C-HSMAC tolerance, not
+    a flip: C-HSMAC skips the solve when the predicted faces already meet D₀, so the steady state is a fixed point
+    only to within D₀, and the residue rings in a lightly damped mode of period ≈ 4 steps (measured,
+    docs/validation.md §7.2: the fluid force changes by 2.2e-6 / 6.1e-9 / 7.4e-10 / 1.4e-10 per step at
+    D₀ = 1e-6 / 1e-9 / 1e-10 / 1e-11 U/Δx; the same with no cylinder at all). Asserted: the fluid force
+    |ΔF|/|F| and the velocity field max|Δu|/max|u| over the last 200 steps < 1e-8 (measured 7.4e-10 and 5.3e-10).
+    """
+    from mics_core.coupled_simulation import CoupledSimulation
+
+    case = FixedCylinderCase(reynolds=20, cells_per_diameter=8, upstream=4, downstream=8, height=8, duration=100.0,
+                             averaging_window=5.0, divergence_tolerance=1e-10)
+    setup = build(case)
+    sim = CoupledSimulation(setup.scene())
+    forces, velocity_changes = [], []
+    previous = [setup.grid.interior(sim.state.velocity).copy()]
+
+    def observe(s, report):
+        forces.append(report.forces.fluid_force[0].copy())
+        if s.state.step > case.steps() - 200:
+            u = setup.grid.interior(s.state.velocity)
+            velocity_changes.append(np.abs(u - previous[0]).max() / np.abs(u).max())
+        previous[0] = setup.grid.interior(s.state.velocity).copy()
+
+    sim.add_observer(observe)
+    sim.run(steps=case.steps())
+    f = np.array(forces[-201:])
+    force_change = np.linalg.norm(np.diff(f, axis=0), axis=1).max() / np.linalg.norm(f[-1])
+    assert force_change < 1e-8
+    assert max(velocity_changes) < 1e-8
+
+
 @pytest.mark.slow
 def test_confined_cylinder_constrained_force_converges_to_the_control_volume_balance():
     """At 16 cells per d (≈ 3 min): measured C_d 2.550 against 2.557 / 2.562 / 2.562 (−0.3 / −0.5 / −0.5 %),
