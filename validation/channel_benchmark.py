@@ -1,20 +1,23 @@
 """The walled-channel cylinder benchmark (Schäfer & Turek 1996, case 2D-1) for the coupling schemes.
 
     python validation/channel_benchmark.py [--cells 20] [--scheme constrained] [--wall-shear cell] [--duration 30]
+                                           [--viscous-number 0.0833] [--report PATH]
 
 A held cylinder (d = 0.1 m) in a 2.2 m × 0.41 m channel with no-slip walls and a parabolic inlet of mean speed
 0.2 m/s (ρ = 1 kg/m³, ν = 1e-3 m²/s, Re = 20), centre 0.2 m from the inlet and the lower wall
 (:class:`mics_core.cases.fixed_cylinder.FixedCylinderCase` with ``walls=NO_SLIP``). Reference values
 (Schäfer & Turek 1996; the high-accuracy values of John & Matthies 2001 quoted to 4 digits):
 C_d = 5.5795, C_l = 0.010619, Δp = p(0.15, 0.2) − p(0.25, 0.2) = 0.11752 Pa. The run lasts ``--duration``
-convective times d/U at ν Δt/Δx² = 1/12 and averages the last 5. ``--wall-shear`` selects the constrained
+convective times d/U at ν Δt/Δx² = 1/12 (``--viscous-number``) and averages the last 5. ``--wall-shear`` selects the constrained
 coupling's wall-shear model(s) (:class:`mics_core.rigid_constraint.WallShearModel`; ignored for ``paper``). Results are cached as JSON in
-``validation/results_coupling/``; the table is ``docs/validation/channel_benchmark.md``.
+``validation/results_coupling/``; the table is ``docs/validation/channel_benchmark.md`` (``--report``; the
+time-step series is ``docs/validation/channel_benchmark_time_step.md``).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from pathlib import Path
 
@@ -29,26 +32,34 @@ REPORT = Path(__file__).parent.parent / "docs" / "validation" / "channel_benchma
 
 
 def case(cells: int, scheme: CouplingScheme, duration: float,
-         wall_shear: WallShearModel = WallShearModel.CELL) -> FixedCylinderCase:
+         wall_shear: WallShearModel = WallShearModel.CELL, viscous_number: float = 1.0 / 12.0) -> FixedCylinderCase:
     return FixedCylinderCase(reynolds=20.0, cells_per_diameter=cells, upstream=2.0, downstream=20.0, height=4.1,
                              walls=ChannelWalls.NO_SLIP, centre_offset=(0.0, -0.05 * cells), diameter=0.1,
-                             fluid=FluidProperties(1.0, 1.0e-3, (0.0, 0.0)), viscous_number=1.0 / 12.0,
+                             fluid=FluidProperties(1.0, 1.0e-3, (0.0, 0.0)), viscous_number=viscous_number,
                              courant_number=0.3, duration=duration, averaging_window=5.0, coupling_scheme=scheme,
                              wall_shear=wall_shear)
 
 
-def measure(cells: int, scheme: CouplingScheme, duration: float,
-            wall_shear: WallShearModel = WallShearModel.CELL) -> dict:
+def result_path(cells: int, scheme: CouplingScheme, duration: float, wall_shear: WallShearModel,
+                viscous_number: float) -> Path:
+    """The cached result of one run."""
     suffix = "" if wall_shear is WallShearModel.CELL else f"_ws-{wall_shear.value}"
-    path = RESULTS / f"channel_{scheme.value}{suffix}_c{cells}_T{duration:g}.json"
+    if abs(viscous_number - 1.0 / 12.0) > 1e-12:
+        suffix += f"_k{viscous_number:.6g}"
+    return RESULTS / f"channel_{scheme.value}{suffix}_c{cells}_T{duration:g}.json"
+
+
+def measure(cells: int, scheme: CouplingScheme, duration: float,
+            wall_shear: WallShearModel = WallShearModel.CELL, viscous_number: float = 1.0 / 12.0) -> dict:
+    path = result_path(cells, scheme, duration, wall_shear, viscous_number)
     if path.exists():
         return json.loads(path.read_text())
-    r = run(case(cells, scheme, duration, wall_shear))
+    r = run(case(cells, scheme, duration, wall_shear, viscous_number))
     row = dict(scheme=scheme.value, cells=cells, duration=duration, drag=r.mean_drag, lift=r.mean_lift,
                drag_equation_15=r.mean_drag_equation_15, drag_momentum_exchange=r.mean_drag_momentum_exchange,
                pressure_difference=r.pressure_difference, drag_drift=r.drag_drift,
                control_volume={str(k): v for k, v in r.drag_control_volume.items()}, steps=r.steps,
-               wall_time=r.wall_time)
+               wall_time=r.wall_time, viscous_number=viscous_number, time_step=r.time_step)
     RESULTS.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(row, indent=1))
@@ -62,25 +73,33 @@ def main() -> None:
     parser.add_argument("--scheme", choices=[s.value for s in CouplingScheme], action="append")
     parser.add_argument("--wall-shear", choices=[m.value for m in WallShearModel], action="append")
     parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--viscous-number", type=float, action="append", help="ν Δt/Δx² (default 1/12)")
+    parser.add_argument("--report", type=Path, default=REPORT)
+    parser.add_argument("--cached-only", action="store_true",
+                        help="table only the runs already in validation/results_coupling/ (the rest are listed as not run)")
     args = parser.parse_args()
     lines = ["# Walled-channel cylinder benchmark (Schäfer & Turek 2D-1, Re = 20)", "",
              "Regenerate: `python validation/channel_benchmark.py`. Reference C_d 5.5795, C_l 0.010619, Δp 0.11752 Pa.", "",
-             "| coupling | cells per d | C_d | vs ref | C_l | vs ref | Δp [Pa] | vs ref | eq. (15) C_d | drift | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| coupling | cells per d | ν Δt/Δx² | C_d | vs ref | C_l | vs ref | Δp [Pa] | vs ref | eq. (15) C_d | drift | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     models = [WallShearModel(m) for m in (args.wall_shear or ["cell"])]
     for scheme in [CouplingScheme(s) for s in (args.scheme or ["constrained"])]:
         for wall_shear in models if scheme is CouplingScheme.CONSTRAINED else [WallShearModel.CELL]:
             label = scheme.value if scheme is not CouplingScheme.CONSTRAINED else f"{scheme.value}, {wall_shear.value}"
-            for cells in args.cells or [20]:
-                r = measure(cells, scheme, args.duration, wall_shear)
+            for cells, kappa in itertools.product(args.cells or [20], args.viscous_number or [1.0 / 12.0]):
+                if args.cached_only and not result_path(cells, scheme, args.duration, wall_shear, kappa).exists():
+                    lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | not run |" + " |" * 9)
+                    continue
+                r = measure(cells, scheme, args.duration, wall_shear, kappa)
                 rel = {k: 100 * (r[k] / REFERENCE[k] - 1) for k in REFERENCE}
-                lines.append(f"| {label} | {cells} | {r['drag']:.4f} | {rel['drag']:+.2f} % | {r['lift']:.5f} | "
-                             f"{rel['lift']:+.1f} % | {r['pressure_difference']:.5f} | {rel['pressure_difference']:+.2f} % | "
-                             f"{r['drag_equation_15']:.4f} | {r['drag_drift']:.1e} | {r['wall_time']:.0f} |")
+                lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | {r['drag']:.4f} | {rel['drag']:+.2f} % | "
+                             f"{r['lift']:.5f} | {rel['lift']:+.1f} % | {r['pressure_difference']:.5f} | "
+                             f"{rel['pressure_difference']:+.2f} % | {r['drag_equation_15']:.4f} | {r['drag_drift']:.1e} | "
+                             f"{r['wall_time']:.0f} |")
                 print(lines[-1], flush=True)
-    REPORT.parent.mkdir(parents=True, exist_ok=True)
-    REPORT.write_text("\n".join(lines) + "\n")
-    print(f"wrote {REPORT}")
+    args.report.parent.mkdir(parents=True, exist_ok=True)
+    args.report.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.report}")
 
 
 if __name__ == "__main__":

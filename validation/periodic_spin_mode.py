@@ -1,0 +1,161 @@
+"""Growth of the mirror asymmetry of a symmetric fall in the doubly periodic box (issue 9, item 6).
+
+    python validation/periodic_spin_mode.py            # the whole table (≈ 25 min on one core)
+    python validation/periodic_spin_mode.py --only cell-8
+
+The disc of :class:`mics_core.cases.settling_frames.PeriodicSettlingCase` (5 d × 5 d, doubly periodic, the mean
+pressure drop carrying its submerged weight W) starts on the box's vertical mid-line, so by symmetry it should fall
+without turning. Every run measures the mirror asymmetry of the flow,
+
+    a(t) = max( max|u(x) + u(L − x)|, max|v(x) − v(L − x)| ) / max|v|,
+
+every 5 steps, and fits its exponential growth rate over t ∈ [1, duration] s while a < 1e-4 (the linear phase; at
+a ≈ 3e-4 it saturates into a spin |ω| d/|v| ≈ 1e-3). The pressure tolerance is 1000 times tighter than the case's
+(its seed is that tolerance), so the linear phase lasts the whole run. Variants:
+
+* the wall-shear model (``cell``, the default, or ``continuous``), cells per d, and ν Δt/Δx²;
+* the disc density at a fixed W (gravity scaled by 250/(ρ_s − ρ_f)), so only the disc's inertia changes;
+* ``frame``: the fluid starts at 0.0785 m/s upwards, about the fall's relative speed, so the free disc stays almost
+  still on the grid (its speed stays below 8 % of the fall's);
+* ``held``: the disc is fixed, the flow starts near its steady state (0.085 m/s), and a small asymmetric kick is
+  added after 1200 steps; the rate is then fitted from 0.5 s after the kick.
+
+Results are cached as JSON in ``validation/results_settling/``; the table is ``docs/validation/periodic_spin_mode.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from mics_core.cases.settling_frames import BENCHMARK_FLUID, PeriodicSettlingCase, periodic_settling_scene
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.rigid_constraint import CouplingSettings, WallShearModel
+from mics_core.scene import Motion
+
+RESULTS = Path(__file__).parent / "results_settling"
+REPORT = Path(__file__).parent.parent / "docs" / "validation" / "periodic_spin_mode.md"
+TOLERANCE_FACTOR = 1e-3
+KICK_STEP = 1200
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """One run: wall-shear model, cells per d, ν Δt/Δx², disc density [kg/m³], start (fall, frame or held)."""
+
+    model: str
+    cells: int = 8
+    viscous_number: float = 1.0 / 12.0
+    density: float = 1250.0
+    start: str = "fall"
+    duration: float = 3.0
+
+    @property
+    def name(self) -> str:
+        parts = [self.model, str(self.cells)]
+        if abs(self.viscous_number - 1.0 / 12.0) > 1e-12:
+            parts.append(f"k{round(1.0 / self.viscous_number)}")
+        if self.density != 1250.0:
+            parts.append(f"rho{self.density:g}")
+        if self.start != "fall":
+            parts.append(self.start)
+        return "-".join(parts)
+
+
+VARIANTS = [
+    Variant("cell", 8), Variant("cell", 12), Variant("cell", 16),
+    Variant("continuous", 8), Variant("continuous", 12), Variant("continuous", 16),
+    Variant("cell", 8, 1.0 / 24.0), Variant("continuous", 8, 1.0 / 24.0), Variant("continuous", 8, 1.0 / 48.0, duration=2.0),
+    Variant("cell", 8, density=2500.0), Variant("cell", 8, density=25000.0),
+    Variant("continuous", 8, density=2500.0), Variant("continuous", 8, density=25000.0),
+    Variant("cell", 8, start="frame"), Variant("continuous", 8, start="frame"),
+    Variant("cell", 8, start="held", duration=4.0), Variant("continuous", 8, start="held", duration=4.0),
+]
+
+
+def mirror_asymmetry(velocity: np.ndarray) -> float:
+    """a of the module docstring for interior centre velocities (2, nx, ny) [1]."""
+    u, v = velocity
+    return float(max(np.abs(u + u[::-1, :]).max(), np.abs(v - v[::-1, :]).max()) / np.abs(v).max())
+
+
+def run(variant: Variant) -> dict:
+    fluid = dataclasses.replace(BENCHMARK_FLUID, gravity=(0.0, BENCHMARK_FLUID.gravity[1] * 250.0
+                                                           / (variant.density - BENCHMARK_FLUID.density)))
+    start_velocity = {"fall": 0.0, "frame": 0.0785, "held": 0.085}[variant.start]
+    case = PeriodicSettlingCase(cells_per_diameter=variant.cells, duration=variant.duration,
+                                viscous_number=variant.viscous_number, particle_density=variant.density, fluid=fluid,
+                                motion=Motion.FIXED if variant.start == "held" else Motion.FREE,
+                                initial_velocity=(0.0, start_velocity))
+    scene = periodic_settling_scene(case)
+    settings = scene.settings
+    pressure = dataclasses.replace(settings.pressure,
+                                   divergence_tolerance=settings.pressure.divergence_tolerance * TOLERANCE_FACTOR)
+    scene = scene.with_changes(coupling=CouplingSettings(wall_shear=WallShearModel(variant.model)),
+                               settings=dataclasses.replace(settings, pressure=pressure))
+    simulation = CoupledSimulation(scene)
+    grid = scene.grid
+    x, y = grid.centre_mesh()
+    steps = round(variant.duration / scene.settings.time_step)
+    rows = []
+    for step in range(steps):
+        if variant.start == "held" and step == KICK_STEP:
+            kick = 1e-7 * np.exp(-((x - grid.length(0) / 2) ** 2 + (y - grid.length(1) / 2 - 0.004) ** 2) / 0.002 ** 2)
+            grid.interior(simulation.state.velocity[0])[...] += kick
+        simulation.advance()
+        if step % 5 == 0:
+            p = simulation.particles
+            rows.append((simulation.state.time, mirror_asymmetry(grid.interior(simulation.state.velocity)),
+                         abs(p.angular_velocity[0]) * case.diameter / max(abs(p.velocity[0, 1]), 1e-12),
+                         abs(p.velocity[0, 1])))
+    data = np.array(rows)
+    t, a = data[:, 0], data[:, 1]
+    first = KICK_STEP * scene.settings.time_step + 0.5 if variant.start == "held" else 1.0
+    fit = (t >= first) & (a < 1e-4) & (a > 0)
+    rate = float(np.polyfit(t[fit], np.log(a[fit]), 1)[0])
+    return dict(variant=dataclasses.asdict(variant), name=variant.name, rate=rate, per_step=rate * scene.settings.time_step,
+                fit_start=float(t[fit].min()), fit_end=float(t[fit].max()), asymmetry_end=float(a[-1]),
+                max_disc_speed=float(data[fit, 3].max()), time_step=scene.settings.time_step)
+
+
+def measure(variant: Variant) -> dict:
+    path = RESULTS / f"periodic_spin_{variant.name}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    row = run(variant)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(row, indent=1))
+    tmp.replace(path)
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", action="append", help="run only these variants (names as in the table)")
+    args = parser.parse_args()
+    variants = [v for v in VARIANTS if not args.only or v.name in args.only]
+    lines = ["# Mirror asymmetry of the symmetric periodic fall", "",
+             "Regenerate: `python validation/periodic_spin_mode.py` (docstring: the measure and the variants). "
+             f"D₀ is {TOLERANCE_FACTOR:g} × the case's.", "",
+             "| run | wall shear | cells per d | ν Δt/Δx² | ρ_s [kg/m³] | start | growth rate [1/s] | per step | "
+             "fitted over t [s] | max disc speed there [m/s] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for variant in variants:
+        r = measure(variant)
+        lines.append(f"| {r['name']} | {variant.model} | {variant.cells} | 1/{round(1 / variant.viscous_number)} | "
+                     f"{variant.density:g} | {variant.start} | {r['rate']:+.2f} | {r['per_step']:+.1e} | "
+                     f"{r['fit_start']:.2f}–{r['fit_end']:.2f} | {r['max_disc_speed']:.4f} |")
+        print(lines[-1], flush=True)
+    if not args.only:
+        REPORT.parent.mkdir(parents=True, exist_ok=True)
+        REPORT.write_text("\n".join(lines) + "\n")
+        print(f"wrote {REPORT}")
+
+
+if __name__ == "__main__":
+    main()
