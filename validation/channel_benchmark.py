@@ -58,13 +58,19 @@ def measure(cells: int, scheme: CouplingScheme, duration: float,
     row = dict(scheme=scheme.value, cells=cells, duration=duration, drag=r.mean_drag, lift=r.mean_lift,
                drag_equation_15=r.mean_drag_equation_15, drag_momentum_exchange=r.mean_drag_momentum_exchange,
                pressure_difference=r.pressure_difference, drag_drift=r.drag_drift,
-               control_volume={str(k): v for k, v in r.drag_control_volume.items()}, steps=r.steps,
+               control_volume={str(k): v for k, v in r.drag_control_volume.items()},
+               lift_control_volume={str(k): v for k, v in r.lift_control_volume.items()},
+               pressure_difference_outside=r.pressure_difference_outside, steps=r.steps,
                wall_time=r.wall_time, viscous_number=viscous_number, time_step=r.time_step)
     RESULTS.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(row, indent=1))
     tmp.replace(path)
     return row
+
+
+def _optional(value, digits: int) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
 
 
 def main() -> None:
@@ -80,22 +86,27 @@ def main() -> None:
     args = parser.parse_args()
     lines = ["# Walled-channel cylinder benchmark (Schäfer & Turek 2D-1, Re = 20)", "",
              "Regenerate: `python validation/channel_benchmark.py`. Reference C_d 5.5795, C_l 0.010619, Δp 0.11752 Pa.", "",
-             "| coupling | cells per d | ν Δt/Δx² | C_d | vs ref | C_l | vs ref | Δp [Pa] | vs ref | eq. (15) C_d | drift | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "Diagnostics (runs from 2026-12-16 on): the control-volume C_d and C_l of a box of half-width 1.5 d, and",
+             "Δp between the points one cell outside the surface (the benchmark's Δp interpolates across it).", "",
+             "| coupling | cells per d | ν Δt/Δx² | C_d | vs ref | C_l | vs ref | Δp [Pa] | vs ref | eq. (15) C_d | drift | "
+             "wall [s] | CV C_d | CV C_l | Δp one cell out [Pa] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     models = [WallShearModel(m) for m in (args.wall_shear or ["cell"])]
     for scheme in [CouplingScheme(s) for s in (args.scheme or ["constrained"])]:
         for wall_shear in models if scheme is CouplingScheme.CONSTRAINED else [WallShearModel.CELL]:
             label = scheme.value if scheme is not CouplingScheme.CONSTRAINED else f"{scheme.value}, {wall_shear.value}"
             for cells, kappa in itertools.product(args.cells or [20], args.viscous_number or [1.0 / 12.0]):
                 if args.cached_only and not result_path(cells, scheme, args.duration, wall_shear, kappa).exists():
-                    lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | not run |" + " |" * 9)
+                    lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | not run |" + " |" * 12)
                     continue
                 r = measure(cells, scheme, args.duration, wall_shear, kappa)
                 rel = {k: 100 * (r[k] / REFERENCE[k] - 1) for k in REFERENCE}
                 lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | {r['drag']:.4f} | {rel['drag']:+.2f} % | "
                              f"{r['lift']:.5f} | {rel['lift']:+.1f} % | {r['pressure_difference']:.5f} | "
                              f"{rel['pressure_difference']:+.2f} % | {r['drag_equation_15']:.4f} | {r['drag_drift']:.1e} | "
-                             f"{r['wall_time']:.0f} |")
+                             f"{r['wall_time']:.0f} | {_optional(r.get('control_volume', {}).get('1.5'), 4)} | "
+                             f"{_optional(r.get('lift_control_volume', {}).get('1.5'), 5)} | "
+                             f"{_optional(r.get('pressure_difference_outside'), 5)} |")
                 print(lines[-1], flush=True)
     args.report.parent.mkdir(parents=True, exist_ok=True)
     args.report.write_text("\n".join(lines) + "\n")

@@ -254,14 +254,17 @@ class FixedCylinderResult:
     grid : Grid
     max_pressure_iterations : int
         Largest C-HSMAC outer iteration count of the run.
-    drag_control_volume : dict
-        C_d of the final state from the momentum balance of square boxes around the cylinder
-        (:func:`control_volume_force`), keyed by the box half-width in diameters (1, 2, 3); meaningful for
-        steady runs only.
+    drag_control_volume, lift_control_volume : dict
+        C_d and C_l of the final state from the momentum balance of square boxes around the cylinder
+        (:func:`control_volume_force`), keyed by the box half-width in diameters (1, 1.5, 2, 3, those that fit
+        0.5 d inside the domain); meaningful for steady runs only.
     mean_drag_equation_15 : float
         Mean over the window of the C_d of the paper's eq. (15) from the same steps (NaN for RIGID_PREDICTOR).
     pressure_difference : float
         Δp = p(front) − p(back) of the final state [Pa] (:func:`front_back_pressure_difference`).
+    pressure_difference_outside : float
+        The same between the points one cell spacing Δx outside the front and back of the surface [Pa]: the
+        fluid's pressure without the interpolation across the surface (a diagnostic, not the benchmark's Δp).
     """
 
     case: FixedCylinderCase
@@ -287,6 +290,8 @@ class FixedCylinderResult:
     drag_control_volume: dict = field(default_factory=dict)
     mean_drag_equation_15: float = math.nan
     pressure_difference: float = math.nan
+    lift_control_volume: dict = field(default_factory=dict)
+    pressure_difference_outside: float = math.nan
 
     def summary(self) -> dict:
         """Scalars as a flat dict (for tables)."""
@@ -482,10 +487,11 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
     mean_drag = float(w_drag.mean())
     drift = float((w_drag[half:].mean() - w_drag[:half].mean()) / mean_drag) if half else math.nan
     st, st_fft = _strouhal(tn[window], w_lift)
-    cv = {}
-    for half in (1.0, 2.0, 3.0):
-        if half < min(case.upstream, case.downstream, 0.5 * case.height) - 0.5:
-            cv[half] = float(scale * control_volume_force(state, grid, particles.position[0], half * d)[0])
+    cv, cv_lift = {}, {}
+    for half in (1.0, 1.5, 2.0, 3.0):
+        if half <= min(case.upstream, case.downstream, 0.5 * case.height) - 0.5 + 1e-9:
+            force = scale * control_volume_force(state, grid, particles.position[0], half * d)
+            cv[half], cv_lift[half] = float(force[0]), float(force[1])
     return FixedCylinderResult(
         case=case, time=tn, drag_coefficient=drag, lift_coefficient=lift,
         drag_coefficient_momentum_exchange=drag_mx, lift_coefficient_momentum_exchange=lift_mx,
@@ -495,6 +501,9 @@ def run(case: FixedCylinderCase, progress: Callable[[int, int, float], None] | N
         max_pressure_iterations=max_outer, drag_control_volume=cv,
         mean_drag_equation_15=float(drag_15[window].mean()),
         pressure_difference=front_back_pressure_difference(state, grid, particles.position[0], 0.5 * d),
+        lift_control_volume=cv_lift,
+        pressure_difference_outside=front_back_pressure_difference(state, grid, particles.position[0],
+                                                                   0.5 * d + grid.dx),
     )
 
 
