@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import sys
 from pathlib import Path
 
 from mics_core.cases.fixed_cylinder import ChannelWalls, FixedCylinderCase, run
@@ -85,7 +86,8 @@ def main() -> None:
                         help="table only the runs already in validation/results_coupling/ (the rest are listed as not run)")
     args = parser.parse_args()
     lines = ["# Walled-channel cylinder benchmark (Schäfer & Turek 2D-1, Re = 20)", "",
-             "Regenerate: `python validation/channel_benchmark.py`. Reference C_d 5.5795, C_l 0.010619, Δp 0.11752 Pa.", "",
+             f"Regenerate: `python validation/channel_benchmark.py {' '.join(sys.argv[1:])}`.".replace(" `.", "`."),
+             "Reference C_d 5.5795, C_l 0.010619, Δp 0.11752 Pa.", "",
              "Diagnostics (runs from 2026-12-16 on): the control-volume C_d and C_l of a box of half-width 1.5 d, and",
              "Δp between the points one cell outside the surface (the benchmark's Δp interpolates across it).", "",
              "| coupling | cells per d | ν Δt/Δx² | C_d | vs ref | C_l | vs ref | Δp [Pa] | vs ref | eq. (15) C_d | drift | "
