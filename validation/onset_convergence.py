@@ -7,8 +7,10 @@ table of t_D, t_D*, C1, C2 (normalised by √(d/g)), γ statistics and the onset
 Richardson extrapolation / GCI (Celik et al. 2008, safety factor 1.25) from the three finest grids.
 
     python validation/onset_convergence.py [--out docs/validation/onset_convergence.md]
+    python validation/onset_convergence.py --resolutions 8 12 16 24 32 48 64 --scheme constrained \
+        --out docs/validation/onset_convergence_fine.md
 
-About 5 minutes on one core.
+About 5 minutes on one core for the default set; the finer constrained series about 15 minutes more.
 """
 
 from __future__ import annotations
@@ -50,13 +52,18 @@ def _fmt(value: float, digits: int = 3) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/validation/onset_convergence.md"))
+    parser.add_argument("--resolutions", type=int, nargs="+", default=list(RESOLUTIONS), help="cells per diameter")
+    parser.add_argument("--scheme", choices=[s.value for s in CouplingScheme], action="append",
+                        help="only these couplings (default: all variants)")
     args = parser.parse_args()
+    resolutions = sorted(args.resolutions)
+    variants = [v for v in VARIANTS if not args.scheme or v[0].value in args.scheme]
     lines = ["| coupling | placement | d/Δx | t_D | t_D* | C1 | C2 | γ mean | γ max | U_ref at C1 [m/s] | Re at C1 | Shields at C1 | settled D/F_G | settled F_L/F_G | min F_L/F_G before C1 | F_L > 0 again at |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     gci_lines = ["| coupling | placement | event | observed order | extrapolated | GCI (fine, order ≤ 1) | convergence |", "|---|---|---|---|---|---|---|"]
-    for scheme, placement in VARIANTS:
+    for scheme, placement in variants:
         table = {}
-        for n in RESOLUTIONS:
+        for n in resolutions:
             result = run(IncipientMotionCase(cells_per_diameter=n, gravity_placement=placement, coupling_scheme=scheme))
             ev, st = result.events_normalised, result.statistics
             table[n] = ev
@@ -68,12 +75,13 @@ def main() -> None:
                 f" | {_fmt(result.time_series['lift_normalised'][0], 4)} | {_fmt(lift_min)} | {_fmt(lift_positive)} |")
             print(lines[-1], flush=True)
         for event in EVENTS:
-            gc = grid_convergence(RESOLUTIONS, [table[n][event] for n in RESOLUTIONS], formal_order=1.0)
+            gc = grid_convergence(resolutions, [table[n][event] for n in resolutions], formal_order=1.0)
             gci_lines.append(f"| {scheme.value} | {placement.value} | {event} | {_fmt(gc['observed_order'], 2)} | {_fmt(gc['extrapolated'])}"
                              f" | {_fmt(100 * gc['gci_fine'], 1)} % | {gc['convergence']} |")
             print(gci_lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    text = ("Event times in t/√(d/g); Δt = 2e-4 s at every resolution; Richardson/GCI from 12, 16, 24 cells per "
+    finest = ", ".join(str(n) for n in resolutions[-3:])
+    text = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; Richardson/GCI from {finest} cells per "
             "diameter.\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n")
     args.out.write_text(text)
     print(f"wrote {args.out}")
