@@ -18,7 +18,8 @@ a ≈ 3e-4 it saturates into a spin |ω| d/|v| ≈ 1e-3). The pressure tolerance
 * ``frame``: the fluid starts at 0.0785 m/s upwards, about the fall's relative speed, so the free disc stays almost
   still on the grid (its speed stays below 8 % of the fall's);
 * ``held``: the disc is fixed, the flow starts near its steady state (0.085 m/s), and a small asymmetric kick is
-  added after 1200 steps; the rate is then fitted from 0.5 s after the kick.
+  added after 1200 steps; the rate is then fitted from 0.5 s after the kick;
+* ``tight``: the body-velocity iteration 10⁴ times tighter (velocity tolerance 1e-7, force tolerance 1e-8).
 
 Results are cached as JSON in ``validation/results_settling/``; the table is ``docs/validation/periodic_spin_mode.md``.
 """
@@ -53,6 +54,7 @@ class Variant:
     density: float = 1250.0
     start: str = "fall"
     duration: float = 3.0
+    tight_iteration: bool = False
 
     @property
     def name(self) -> str:
@@ -63,6 +65,8 @@ class Variant:
             parts.append(f"rho{self.density:g}")
         if self.start != "fall":
             parts.append(self.start)
+        if self.tight_iteration:
+            parts.append("tight")
         return "-".join(parts)
 
 
@@ -74,6 +78,8 @@ VARIANTS = [
     Variant("continuous", 8, density=2500.0), Variant("continuous", 8, density=25000.0),
     Variant("cell", 8, start="frame"), Variant("continuous", 8, start="frame"),
     Variant("cell", 8, start="held", duration=4.0), Variant("continuous", 8, start="held", duration=4.0),
+    Variant("cell", 8, tight_iteration=True), Variant("continuous", 8, tight_iteration=True),
+    Variant("continuous", 8, 1.0 / 24.0, tight_iteration=True),
 ]
 
 
@@ -95,7 +101,8 @@ def run(variant: Variant) -> dict:
     settings = scene.settings
     pressure = dataclasses.replace(settings.pressure,
                                    divergence_tolerance=settings.pressure.divergence_tolerance * TOLERANCE_FACTOR)
-    scene = scene.with_changes(coupling=CouplingSettings(wall_shear=WallShearModel(variant.model)),
+    tolerances = dict(velocity_tolerance=1e-7, force_tolerance=1e-8) if variant.tight_iteration else {}
+    scene = scene.with_changes(coupling=CouplingSettings(wall_shear=WallShearModel(variant.model), **tolerances),
                                settings=dataclasses.replace(settings, pressure=pressure))
     simulation = CoupledSimulation(scene)
     grid = scene.grid
@@ -142,13 +149,14 @@ def main() -> None:
     lines = ["# Mirror asymmetry of the symmetric periodic fall", "",
              "Regenerate: `python validation/periodic_spin_mode.py` (docstring: the measure and the variants). "
              f"D₀ is {TOLERANCE_FACTOR:g} × the case's.", "",
-             "| run | wall shear | cells per d | ν Δt/Δx² | ρ_s [kg/m³] | start | growth rate [1/s] | per step | "
-             "fitted over t [s] | max disc speed there [m/s] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| run | wall shear | cells per d | ν Δt/Δx² | ρ_s [kg/m³] | start | body-velocity iteration | "
+             "growth rate [1/s] | per step | fitted over t [s] | max disc speed there [m/s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for variant in variants:
         r = measure(variant)
         lines.append(f"| {r['name']} | {variant.model} | {variant.cells} | 1/{round(1 / variant.viscous_number)} | "
-                     f"{variant.density:g} | {variant.start} | {r['rate']:+.2f} | {r['per_step']:+.1e} | "
+                     f"{variant.density:g} | {variant.start} | {'tight' if variant.tight_iteration else 'default'} | "
+                     f"{r['rate']:+.2f} | {r['per_step']:+.1e} | "
                      f"{r['fit_start']:.2f}–{r['fit_end']:.2f} | {r['max_disc_speed']:.4f} |")
         print(lines[-1], flush=True)
     if not args.only:
