@@ -1,6 +1,6 @@
 """Growth of the mirror asymmetry of a symmetric fall in the doubly periodic box (issue 9, item 6).
 
-    python validation/periodic_spin_mode.py            # the whole table (≈ 25 min on one core)
+    python validation/periodic_spin_mode.py            # the whole table (≈ 6 min on one core)
     python validation/periodic_spin_mode.py --only cell-8
 
 The disc of :class:`mics_core.cases.settling_frames.PeriodicSettlingCase` (5 d × 5 d, doubly periodic, the mean
