@@ -105,6 +105,11 @@ def test_coarse_confined_cylinder_constrained_force_against_the_control_volume_b
     for half_width in (1.0, 2.0, 3.0):
         assert r.mean_drag == pytest.approx(r.drag_control_volume[half_width], rel=0.035)
     assert abs(r.mean_lift) < 0.05
+    # the control-volume lift of the same boxes is as small as the cylinder's offset makes it, and the pressure
+    # one cell outside the surface reads a smaller front-back difference than the interpolation across it
+    assert set(r.lift_control_volume) == set(r.drag_control_volume) == {1.0, 1.5, 2.0, 3.0}
+    assert all(abs(v) < 0.05 for v in r.lift_control_volume.values())
+    assert 0.0 < r.pressure_difference_outside < r.pressure_difference
 
 
 def test_held_cylinder_steady_state_is_a_fixed_point_to_the_divergence_tolerance():
