@@ -9,6 +9,12 @@ Richardson extrapolation / GCI (Celik et al. 2008, safety factor 1.25) from the 
     python validation/onset_convergence.py [--out docs/validation/onset_convergence.md]
     python validation/onset_convergence.py --resolutions 8 12 16 24 32 48 64 --scheme constrained \
         --out docs/validation/onset_convergence_fine.md
+    python validation/onset_convergence.py --resolutions 16 24 32 48 64 --scheme constrained \
+        --settling-hold-time 10 --out docs/validation/onset_convergence_settled.md
+
+``--settling-hold-time`` is how long [√(d/g)] the grain must stay at rest before the forcing starts (default 1, the
+case's). Each run is cached as JSON in ``validation/results_coupling/`` (``onset_*.json``), so resolutions can be run
+by separate processes and tabled together.
 
 About 5 minutes on one core for the default set; the finer constrained series about 15 minutes more.
 """
@@ -16,12 +22,13 @@ About 5 minutes on one core for the default set; the finer constrained series ab
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from mics_core.cases.incipient_motion import IncipientMotionCase, run
+from mics_core.cases.incipient_motion import IncipientMotionCase, SettlingSettings, run
 from mics_core.coupling import CouplingScheme
 from mics_core.parameters import GravityPlacement
 from mics_study.extract import grid_convergence
@@ -43,6 +50,29 @@ def _lift_before_onset(result) -> tuple[float, float]:
     later = np.nonzero((np.arange(t.size) > k) & (lift > 0.0))[0]
     return float(lift[k]), (float(t[later[0]]) if later.size else math.nan)
 EVENTS = ("t_D", "t_D_star", "t_C1", "t_C2")
+RESULTS = Path(__file__).parent / "results_coupling"
+
+
+def measure(cells: int, scheme: CouplingScheme, placement: GravityPlacement, hold_time: float) -> dict:
+    """Events, γ statistics and the onset state of one run (cached)."""
+    path = RESULTS / f"onset_{scheme.value}_{placement.value}_c{cells}_hold{hold_time:g}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    result = run(IncipientMotionCase(cells_per_diameter=cells, gravity_placement=placement, coupling_scheme=scheme,
+                                     settling=SettlingSettings(hold_time=hold_time)))
+    lift_min, lift_positive = _lift_before_onset(result)
+    st = result.statistics
+    row = dict(events={e: result.events_normalised[e] for e in EVENTS},
+               statistics={k: st[k] for k in ("gamma_mean", "gamma_max", "onset_reference_velocity", "onset_reynolds",
+                                              "onset_shields")},
+               settled_criterion=float(result.time_series["rolling_criterion"][0]),
+               settled_lift=float(result.time_series["lift_normalised"][0]), lift_min=lift_min,
+               lift_positive=lift_positive)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(row, indent=1))
+    tmp.replace(path)
+    return row
 
 
 def _fmt(value: float, digits: int = 3) -> str:
@@ -55,6 +85,8 @@ def main() -> None:
     parser.add_argument("--resolutions", type=int, nargs="+", default=list(RESOLUTIONS), help="cells per diameter")
     parser.add_argument("--scheme", choices=[s.value for s in CouplingScheme], action="append",
                         help="only these couplings (default: all variants)")
+    parser.add_argument("--settling-hold-time", type=float, default=SettlingSettings().hold_time,
+                        help="time at rest before the forcing [√(d/g)]")
     args = parser.parse_args()
     resolutions = sorted(args.resolutions)
     variants = [v for v in VARIANTS if not args.scheme or v[0].value in args.scheme]
@@ -64,15 +96,14 @@ def main() -> None:
     for scheme, placement in variants:
         table = {}
         for n in resolutions:
-            result = run(IncipientMotionCase(cells_per_diameter=n, gravity_placement=placement, coupling_scheme=scheme))
-            ev, st = result.events_normalised, result.statistics
+            r = measure(n, scheme, placement, args.settling_hold_time)
+            ev, st = r["events"], r["statistics"]
             table[n] = ev
-            lift_min, lift_positive = _lift_before_onset(result)
             lines.append(
                 f"| {scheme.value} | {placement.value} | {n} | " + " | ".join(_fmt(ev[e]) for e in EVENTS)
                 + f" | {_fmt(st['gamma_mean'], 4)} | {_fmt(st['gamma_max'], 4)} | {_fmt(st['onset_reference_velocity'])}"
-                f" | {_fmt(st['onset_reynolds'], 0)} | {_fmt(st['onset_shields'])} | {_fmt(result.time_series['rolling_criterion'][0])}"
-                f" | {_fmt(result.time_series['lift_normalised'][0], 4)} | {_fmt(lift_min)} | {_fmt(lift_positive)} |")
+                f" | {_fmt(st['onset_reynolds'], 0)} | {_fmt(st['onset_shields'])} | {_fmt(r['settled_criterion'])}"
+                f" | {_fmt(r['settled_lift'], 4)} | {_fmt(r['lift_min'])} | {_fmt(r['lift_positive'])} |")
             print(lines[-1], flush=True)
         for event in EVENTS:
             gc = grid_convergence(resolutions, [table[n][event] for n in resolutions], formal_order=1.0)
@@ -81,8 +112,8 @@ def main() -> None:
             print(gci_lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     finest = ", ".join(str(n) for n in resolutions[-3:])
-    text = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; Richardson/GCI from {finest} cells per "
-            "diameter.\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n")
+    text = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; the grain at rest for "
+            f"{args.settling_hold_time:g} √(d/g) before the forcing; Richardson/GCI from {finest} cells per diameter.\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n")
     args.out.write_text(text)
     print(f"wrote {args.out}")
 
