@@ -112,8 +112,9 @@ def main() -> None:
             print(gci_lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     finest = ", ".join(str(n) for n in resolutions[-3:])
-    text = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; the grain at rest for "
-            f"{args.settling_hold_time:g} √(d/g) before the forcing; Richardson/GCI from {finest} cells per diameter.\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n")
+    header = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; the grain at rest for "
+              f"{args.settling_hold_time:g} √(d/g) before the forcing; Richardson/GCI from {finest} cells per diameter.")
+    text = header + "\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n"
     args.out.write_text(text)
     print(f"wrote {args.out}")
 

@@ -14,7 +14,8 @@ a ≈ 3e-4 it saturates into a spin |ω| d/|v| ≈ 1e-3). The pressure tolerance
 (its seed is that tolerance), so the linear phase lasts the whole run. Variants:
 
 * the wall-shear model (``cell``, the default, or ``continuous``), cells per d, and ν Δt/Δx²;
-* the disc density at a fixed W (gravity scaled by 250/(ρ_s − ρ_f)), so only the disc's inertia changes;
+* the disc density at a fixed W (gravity scaled by (ρ_b − ρ_f)/(ρ_s − ρ_f), ρ_b the benchmark disc's 1250 kg/m³), so
+  only the disc's inertia changes;
 * ``frame``: the fluid starts at 0.0785 m/s upwards, about the fall's relative speed, so the free disc stays almost
   still on the grid (its speed stays below 8 % of the fall's);
 * ``held``: the disc is fixed, the flow starts near its steady state (0.085 m/s), and a small asymmetric kick is
@@ -29,6 +30,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -42,44 +44,60 @@ RESULTS = Path(__file__).parent / "results_settling"
 REPORT = Path(__file__).parent.parent / "docs" / "validation" / "periodic_spin_mode.md"
 TOLERANCE_FACTOR = 1e-3
 KICK_STEP = 1200
+BENCHMARK_DENSITY = PeriodicSettlingCase().particle_density  # ρ_b [kg/m³]
+
+
+class Start(Enum):
+    """How a run starts (module docstring)."""
+
+    FALL = "fall"
+    FRAME = "frame"
+    HELD = "held"
+
+    @property
+    def fluid_speed(self) -> float:
+        """Initial upward fluid speed [m/s]."""
+        return {Start.FALL: 0.0, Start.FRAME: 0.0785, Start.HELD: 0.085}[self]
 
 
 @dataclasses.dataclass(frozen=True)
 class Variant:
-    """One run: wall-shear model, cells per d, ν Δt/Δx², disc density [kg/m³], start (fall, frame or held)."""
+    """One run: wall-shear model, cells per d, ν Δt/Δx², disc density [kg/m³], start, duration [s], and whether
+    the body-velocity iteration is tightened."""
 
-    model: str
+    model: WallShearModel
     cells: int = 8
     viscous_number: float = 1.0 / 12.0
-    density: float = 1250.0
-    start: str = "fall"
+    density: float = BENCHMARK_DENSITY
+    start: Start = Start.FALL
     duration: float = 3.0
     tight_iteration: bool = False
 
     @property
     def name(self) -> str:
-        parts = [self.model, str(self.cells)]
+        parts = [self.model.value, str(self.cells)]
         if abs(self.viscous_number - 1.0 / 12.0) > 1e-12:
             parts.append(f"k{round(1.0 / self.viscous_number)}")
-        if self.density != 1250.0:
+        if self.density != BENCHMARK_DENSITY:
             parts.append(f"rho{self.density:g}")
-        if self.start != "fall":
-            parts.append(self.start)
+        if self.start is not Start.FALL:
+            parts.append(self.start.value)
         if self.tight_iteration:
             parts.append("tight")
         return "-".join(parts)
 
 
+CELL, CONTINUOUS = WallShearModel.CELL, WallShearModel.CONTINUOUS
 VARIANTS = [
-    Variant("cell", 8), Variant("cell", 12), Variant("cell", 16),
-    Variant("continuous", 8), Variant("continuous", 12), Variant("continuous", 16),
-    Variant("cell", 8, 1.0 / 24.0), Variant("continuous", 8, 1.0 / 24.0), Variant("continuous", 8, 1.0 / 48.0, duration=2.0),
-    Variant("cell", 8, density=2500.0), Variant("cell", 8, density=25000.0),
-    Variant("continuous", 8, density=2500.0), Variant("continuous", 8, density=25000.0),
-    Variant("cell", 8, start="frame"), Variant("continuous", 8, start="frame"),
-    Variant("cell", 8, start="held", duration=4.0), Variant("continuous", 8, start="held", duration=4.0),
-    Variant("cell", 8, tight_iteration=True), Variant("continuous", 8, tight_iteration=True),
-    Variant("continuous", 8, 1.0 / 24.0, tight_iteration=True),
+    Variant(CELL, 8), Variant(CELL, 12), Variant(CELL, 16),
+    Variant(CONTINUOUS, 8), Variant(CONTINUOUS, 12), Variant(CONTINUOUS, 16),
+    Variant(CELL, 8, 1.0 / 24.0), Variant(CONTINUOUS, 8, 1.0 / 24.0), Variant(CONTINUOUS, 8, 1.0 / 48.0, duration=2.0),
+    Variant(CELL, 8, density=2500.0), Variant(CELL, 8, density=25000.0),
+    Variant(CONTINUOUS, 8, density=2500.0), Variant(CONTINUOUS, 8, density=25000.0),
+    Variant(CELL, 8, start=Start.FRAME), Variant(CONTINUOUS, 8, start=Start.FRAME),
+    Variant(CELL, 8, start=Start.HELD, duration=4.0), Variant(CONTINUOUS, 8, start=Start.HELD, duration=4.0),
+    Variant(CELL, 8, tight_iteration=True), Variant(CONTINUOUS, 8, tight_iteration=True),
+    Variant(CONTINUOUS, 8, 1.0 / 24.0, tight_iteration=True),
 ]
 
 
@@ -90,19 +108,19 @@ def mirror_asymmetry(velocity: np.ndarray) -> float:
 
 
 def run(variant: Variant) -> dict:
-    fluid = dataclasses.replace(BENCHMARK_FLUID, gravity=(0.0, BENCHMARK_FLUID.gravity[1] * 250.0
-                                                           / (variant.density - BENCHMARK_FLUID.density)))
-    start_velocity = {"fall": 0.0, "frame": 0.0785, "held": 0.085}[variant.start]
+    weight_factor = (BENCHMARK_DENSITY - BENCHMARK_FLUID.density) / (variant.density - BENCHMARK_FLUID.density)
+    fluid = dataclasses.replace(BENCHMARK_FLUID, gravity=(0.0, BENCHMARK_FLUID.gravity[1] * weight_factor))
+    held = variant.start is Start.HELD
     case = PeriodicSettlingCase(cells_per_diameter=variant.cells, duration=variant.duration,
                                 viscous_number=variant.viscous_number, particle_density=variant.density, fluid=fluid,
-                                motion=Motion.FIXED if variant.start == "held" else Motion.FREE,
-                                initial_velocity=(0.0, start_velocity))
+                                motion=Motion.FIXED if held else Motion.FREE,
+                                initial_velocity=(0.0, variant.start.fluid_speed))
     scene = periodic_settling_scene(case)
     settings = scene.settings
     pressure = dataclasses.replace(settings.pressure,
                                    divergence_tolerance=settings.pressure.divergence_tolerance * TOLERANCE_FACTOR)
     tolerances = dict(velocity_tolerance=1e-7, force_tolerance=1e-8) if variant.tight_iteration else {}
-    scene = scene.with_changes(coupling=CouplingSettings(wall_shear=WallShearModel(variant.model), **tolerances),
+    scene = scene.with_changes(coupling=CouplingSettings(wall_shear=variant.model, **tolerances),
                                settings=dataclasses.replace(settings, pressure=pressure))
     simulation = CoupledSimulation(scene)
     grid = scene.grid
@@ -110,7 +128,7 @@ def run(variant: Variant) -> dict:
     steps = round(variant.duration / scene.settings.time_step)
     rows = []
     for step in range(steps):
-        if variant.start == "held" and step == KICK_STEP:
+        if held and step == KICK_STEP:
             kick = 1e-7 * np.exp(-((x - grid.length(0) / 2) ** 2 + (y - grid.length(1) / 2 - 0.004) ** 2) / 0.002 ** 2)
             grid.interior(simulation.state.velocity[0])[...] += kick
         simulation.advance()
@@ -121,10 +139,11 @@ def run(variant: Variant) -> dict:
                          abs(p.velocity[0, 1])))
     data = np.array(rows)
     t, a = data[:, 0], data[:, 1]
-    first = KICK_STEP * scene.settings.time_step + 0.5 if variant.start == "held" else 1.0
+    first = KICK_STEP * scene.settings.time_step + 0.5 if held else 1.0
     fit = (t >= first) & (a < 1e-4) & (a > 0)
     rate = float(np.polyfit(t[fit], np.log(a[fit]), 1)[0])
-    return dict(variant=dataclasses.asdict(variant), name=variant.name, rate=rate, per_step=rate * scene.settings.time_step,
+    described = {k: (v.value if isinstance(v, Enum) else v) for k, v in dataclasses.asdict(variant).items()}
+    return dict(variant=described, name=variant.name, rate=rate, per_step=rate * scene.settings.time_step,
                 fit_start=float(t[fit].min()), fit_end=float(t[fit].max()), asymmetry_end=float(a[-1]),
                 max_disc_speed=float(data[fit, 3].max()), time_step=scene.settings.time_step)
 
@@ -154,8 +173,8 @@ def main() -> None:
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for variant in variants:
         r = measure(variant)
-        lines.append(f"| {r['name']} | {variant.model} | {variant.cells} | 1/{round(1 / variant.viscous_number)} | "
-                     f"{variant.density:g} | {variant.start} | {'tight' if variant.tight_iteration else 'default'} | "
+        lines.append(f"| {r['name']} | {variant.model.value} | {variant.cells} | 1/{round(1 / variant.viscous_number)} | "
+                     f"{variant.density:g} | {variant.start.value} | {'tight' if variant.tight_iteration else 'default'} | "
                      f"{r['rate']:+.2f} | {r['per_step']:+.1e} | "
                      f"{r['fit_start']:.2f}–{r['fit_end']:.2f} | {r['max_disc_speed']:.4f} |")
         print(lines[-1], flush=True)
