@@ -116,7 +116,7 @@ def test_held_cylinder_steady_state_is_a_fixed_point_to_the_divergence_tolerance
     """Issue 9 item 7: a converged held cylinder changes by < 1e-8 (relative) from one step to the next.
 
     Coarse confined cylinder (Re 20, 8 cells per d, constrained coupling), 100 d/U = 3200 steps, at a tight
-    D₀ = 1e-10 U/Δx (the cavity test's is 1.6e-10 U/Δx). What is left from step to step is the C-HSMAC tolerance, not
+    D₀ = 1e-10 U/Δx (the cavity test uses 1e-11 U/Δx). What is left from step to step is the C-HSMAC tolerance, not
     a flip: C-HSMAC skips the solve when the predicted faces already meet D₀, so the steady state is a fixed point
     only to within D₀, and the residue rings in a lightly damped mode of period ≈ 4 steps (measured,
     docs/validation.md §7.2: the fluid force changes by 2.2e-6 / 6.1e-9 / 7.4e-10 / 1.4e-10 per step at
