@@ -97,6 +97,25 @@ def test_settling_that_cannot_finish_fails_with_a_clear_message():
         run(case)
 
 
+def test_settling_that_cannot_quiet_the_fluid_force_names_it():
+    case = IncipientMotionCase(settling=SettlingSettings(max_time=0.004, force_tolerance=1e-9))
+    with pytest.raises(SettlingFailed, match=r"fluid force on it .* F_G \(settling.force_tolerance = 1e-09 F_G\)"):
+        run(case)
+
+
+def test_settling_with_a_force_tolerance_starts_the_forcing_from_a_force_free_grain():
+    """With ``force_tolerance`` the grain counts as at rest only while the fluid force on it is below that fraction
+    of F_G (docs/validation.md §7.5). At 12 cells per d the default rule starts the forcing at F_L = −2.1e-3 F_G;
+    with a tolerance of 1e-3 both components of the settled force are below 1e-3 F_G, and C1 hardly moves there."""
+    default = run(IncipientMotionCase(cells_per_diameter=12))
+    quiet = run(IncipientMotionCase(cells_per_diameter=12, settling=SettlingSettings(force_tolerance=1e-3)))
+    assert abs(default.time_series["lift_normalised"][0]) > 1e-3
+    assert abs(quiet.time_series["lift_normalised"][0]) < 1e-3
+    assert abs(quiet.time_series["drag_normalised"][0]) < 1e-3
+    # measured: C1 0.9087 → 0.9063 √(d/g) (−0.3 %), the settled lift −8.8e-4 F_G
+    assert quiet.events_normalised["t_C1"] == pytest.approx(default.events_normalised["t_C1"], rel=0.01)
+
+
 def test_text_progress_reports_phases_and_an_eta():
     import io
 

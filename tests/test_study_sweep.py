@@ -104,6 +104,8 @@ def _perturbed(path: str, info) -> object:
     if value is None:
         if path.endswith("coupling_scheme"):
             return "rigid_predictor"
+        if path.endswith("force_tolerance"):
+            return 0.001  # a fraction of F_G, below 1
         return 0.0001 if "time_step" in path else 7
     enum = [a for a in getattr(info.annotation, "__members__", {}).values()]
     return next(member.value for member in enum if member.value != value)

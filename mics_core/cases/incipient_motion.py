@@ -53,12 +53,17 @@ class SettlingSettings:
     coupling_scheme : coupling order while settling; None (default) = the case's ``coupling_scheme``.
         Settling with the paper's order and forcing with another separates the effect of the scheme on
         the onset from its effect on the settled state (docs/validation.md §4.5).
+    force_tolerance : None (default) or a fraction of |F_G| [1]: the grain also counts as at rest only while both
+        components of the fluid force on it are below this. The speed alone ends the settling before the residual
+        settling flow's force has decayed at fine grids (docs/validation.md §7.5: +1.6 % of F_G at 48 cells per d
+        after the default hold, below 0.3 % after 10 √(d/g)).
     """
 
     speed_tolerance: float = 1.0e-3
     hold_time: float = 1.0
     max_time: float = 1.0
     coupling_scheme: CouplingScheme | None = None
+    force_tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -542,21 +547,31 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
 
     # -- phase 1: settling -------------------------------------------------------------------
     tolerance = case.settling.speed_tolerance * setup.velocity_scale
+    force_tolerance = case.settling.force_tolerance
+    force_limit = math.inf if force_tolerance is None else force_tolerance * abs(setup.submerged_weight)
     hold_steps = max(1, math.ceil(case.settling.hold_time * setup.time_scale / dt))
     max_steps = max(1, math.ceil(case.settling.max_time / dt))
     quiet = [0]
+    last_force = [np.zeros(2)]
 
     def settled(sim, report) -> bool:
-        quiet[0] = quiet[0] + 1 if float(np.hypot(*sim.particles.velocity[m])) < tolerance else 0
+        last_force[0] = report.forces.fluid_force[m]
+        at_rest = (float(np.hypot(*sim.particles.velocity[m])) < tolerance
+                   and float(np.abs(last_force[0]).max()) < force_limit)
+        quiet[0] = quiet[0] + 1 if at_rest else 0
         return quiet[0] >= hold_steps
 
     outcome = simulation.run(steps=max_steps, stop=settled, progress=progress, phase="settling")
     speed = float(np.hypot(*particles.velocity[m]))
     if not outcome.stopped_by_rule:
+        force = float(np.abs(last_force[0]).max())
+        force_text = ("" if force_tolerance is None else
+                      f", the largest component of the fluid force on it {force / abs(setup.submerged_weight):.3g} F_G "
+                      f"(settling.force_tolerance = {force_tolerance:g} F_G)")
         raise SettlingFailed(
-            f"settling: the mobile disc's speed {speed:.3g} m/s is still above {tolerance:.3g} m/s "
-            f"({case.settling.speed_tolerance:g} √(g d)) after {max_steps} steps, t = {state.time:.4g} s "
-            f"(settling.max_time = {case.settling.max_time:g} s)"
+            f"settling: the mobile disc's speed {speed:.3g} m/s (limit {tolerance:.3g} m/s, "
+            f"{case.settling.speed_tolerance:g} √(g d)){force_text}: not at rest for {case.settling.hold_time:g} √(d/g) "
+            f"after {max_steps} steps, t = {state.time:.4g} s (settling.max_time = {case.settling.max_time:g} s)"
         )
     report = outcome.report
     settling = SettlingReport(outcome.steps, state.time, speed,

@@ -82,6 +82,7 @@ class SettlingSpec(BaseModel):
     hold_time: Number = Field(_CORE_SETTLING.hold_time, ge=0, description="How long the speed must stay below the tolerance [in √(d/g)].")
     max_time: Number = Field(_CORE_SETTLING.max_time, gt=0, description="Give up settling after this time [s]; the run then fails.")
     coupling_scheme: CouplingScheme | None = Field(_CORE_SETTLING.coupling_scheme, description="Coupling while settling [choice]: null (default) = the case's coupling_scheme; e.g. settle with 'paper' and force with 'constrained' to compare schemes from one settled state.")
+    force_tolerance: Number | None = Field(_CORE_SETTLING.force_tolerance, gt=0, lt=1, json_schema_extra=added_field(None), description="null (default) or a fraction of |F_G| [1]: the grain counts as at rest only while both components of the fluid force on it are also below this (at fine grids the speed alone ends the settling before the residual flow's force has decayed; docs/validation.md §7.5).")
 
     def to_core(self) -> SettlingSettings:
         return SettlingSettings(**dict(self))
