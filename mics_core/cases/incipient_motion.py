@@ -555,7 +555,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     last_force = [np.zeros(2)]
 
     def settled(sim, report) -> bool:
-        last_force[0] = report.forces.fluid_force[m]
+        last_force[0] = report.forces.fluid_force[m].copy()
         at_rest = (float(np.hypot(*sim.particles.velocity[m])) < tolerance
                    and float(np.abs(last_force[0]).max()) < force_limit)
         quiet[0] = quiet[0] + 1 if at_rest else 0
