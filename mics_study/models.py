@@ -34,6 +34,7 @@ def added_field(value: Any) -> dict[str, Any]:
     other value enters the id — also a later change of the field's default, which then names new cases."""
     return {"case_id_omits_value": value}
 
+
 def _plain(kind: str):
     """A before-validator rejecting what YAML would otherwise coerce silently into a ``kind``:
     booleans (``yes``, ``on``, ``true``) and strings."""

@@ -552,19 +552,17 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
     hold_steps = max(1, math.ceil(case.settling.hold_time * setup.time_scale / dt))
     max_steps = max(1, math.ceil(case.settling.max_time / dt))
     quiet = [0]
-    last_force = [np.zeros(2)]
 
     def settled(sim, report) -> bool:
-        last_force[0] = report.forces.fluid_force[m].copy()
         at_rest = (float(np.hypot(*sim.particles.velocity[m])) < tolerance
-                   and float(np.abs(last_force[0]).max()) < force_limit)
+                   and float(np.abs(report.forces.fluid_force[m]).max()) < force_limit)
         quiet[0] = quiet[0] + 1 if at_rest else 0
         return quiet[0] >= hold_steps
 
     outcome = simulation.run(steps=max_steps, stop=settled, progress=progress, phase="settling")
     speed = float(np.hypot(*particles.velocity[m]))
     if not outcome.stopped_by_rule:
-        force = float(np.abs(last_force[0]).max())
+        force = float(np.abs(outcome.report.forces.fluid_force[m]).max())  # the last step's
         force_text = ("" if force_tolerance is None else
                       f", the largest component of the fluid force on it {force / abs(setup.submerged_weight):.3g} F_G "
                       f"(settling.force_tolerance = {force_tolerance:g} F_G)")
