@@ -4,7 +4,8 @@ Force laws (per metre of span; a contact between particle i and its partner j, o
 ------------------------------------------------------------------------------------------
 Geometry. n is the unit normal from the centre of i towards the partner (for a wall: minus the
 wall's inward normal), t = ẑ × n = (−n_y, n_x). Overlap δ = R_i + R_j − |X_j − X_i| (minimum
-image on periodic axes), or δ = R_i − h for a wall at distance h from the centre. The contact
+image on periodic axes), or δ = R_i − h for a wall at distance h from the centre. R is the contact radius: the
+disc radius plus ``ContactParameters.asperity_height`` (default 0; roughness that carries the load, not the flow). The contact
 point is c = X_i + (R_i − δ/2) n, the lever arms are R_i − δ/2 and R_j − δ/2 (both forces act at
 the same point, so angular momentum is conserved exactly).
 
@@ -404,7 +405,7 @@ class ContactPlan:
         self.eta_t_ratio = math.sqrt(self.ratio) if parameters.tangential_damping else 0.0
         self.rule = 1 if parameters.contact_end is ContactEnd.FORCE else 0
         self.damping = damping_ratio(parameters.restitution)
-        self.radius = particles.radius
+        self.radius = particles.radius + parameters.asperity_height if parameters.asperity_height else particles.radius
         self.mass = particles.mass
         self.inertia = particles.inertia
         self.all_fixed = _every_particle_fixed(particles)

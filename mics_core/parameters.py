@@ -6,6 +6,7 @@ objects, never from globals.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -169,6 +170,11 @@ class ContactParameters:
         Minimum number of sub-steps per contact duration t_c of the lightest pair when ``substeps``
         is None (default 50; docs/method.md §6 asks for at least 20 — 50 keeps the measured restitution within
         0.3 % of e for e ≥ 0.3, see mics_core.contacts).
+    asperity_height : float
+        h [m] ≥ 0 (default 0): surface roughness that carries contact loads but not the flow. Every particle's contact
+        surface lies h outside the surface the fluid sees (contact radius R = a + h, a the disc radius), so two
+        particles in contact leave a fluid gap of about 2h and a particle on a wall one of about h. With h = 0 the
+        discs of a bed touch and, in 2-D, seal the pore under a resting grain (docs/method.md §6 "Asperities").
     """
 
     normal_stiffness: float = 1.0e6
@@ -179,3 +185,8 @@ class ContactParameters:
     substeps: int | None = None
     contact_end: ContactEnd = ContactEnd.FORCE
     substeps_per_contact: float = 50.0
+    asperity_height: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.asperity_height) and self.asperity_height >= 0.0):
+            raise ValueError(f"asperity_height must be a finite length ≥ 0 [m], got {self.asperity_height}")

@@ -84,6 +84,7 @@ class ContactSpec(BaseModel):
     substeps: Integer | None = Field(_CORE_CONTACT.substeps, ge=1, description="Fixed number of contact sub-steps per fluid step [1]; null lets the solver pick Δt_s ≤ t_c/20.")
     contact_end: ContactEnd = Field(_CORE_CONTACT.contact_end, description="Rule that ends a contact: 'overlap' (overlap back to zero) or 'force' (normal force back to zero) [choice].")
     substeps_per_contact: Number = Field(_CORE_CONTACT.substeps_per_contact, ge=20, description="Minimum sub-steps per contact duration t_c when substeps is null [1] (docs/method.md §6 asks for at least 20).")
+    asperity_height: Number = Field(_CORE_CONTACT.asperity_height, ge=0, json_schema_extra=added_field(0.0), description="Roughness height h [m] ≥ 0 that carries contact loads but not the flow: contact surfaces lie h outside the discs the fluid sees, so touching grains leave a fluid gap of 2h (docs/method.md §6). 0 (default): the bed discs touch and, in 2-D, seal the pore under a resting grain, and the rolling onset then does not converge under grid refinement (docs/validation.md §7.5b).")
 
     def to_core(self) -> ContactParameters:
         return ContactParameters(**dict(self))
@@ -103,7 +104,6 @@ class PressureSpec(BaseModel):
 
     def to_core(self) -> PressureSettings:
         return PressureSettings(**dict(self))
-
 
 
 class FluidPropertiesSpec(BaseModel):

@@ -282,6 +282,44 @@ def test_force_rule_bounces_and_settles_on_floor():
     assert p.position[0, 1] == pytest.approx(R - w / par.normal_stiffness, abs=1e-6 * w / par.normal_stiffness)
 
 
+
+def test_asperities_hold_the_discs_apart():
+    """Asperity height h: a disc rests on the floor with its centre at R + h − W/k_n and in a pocket of two touching
+    fixed discs at the centre distance D + 2h − f_n/k_n, the normal forces balancing the weight along the lines of
+    centres (friction off, so the static problem is determinate)."""
+    h = 0.05 * D
+    par = ContactParameters(asperity_height=h, friction=0.0)
+    w = SIGMA * math.pi * D**2 / 4 * G
+    floor = ParticleSet.from_discs([[0.1, R + h + 0.02 * D]], D, SIGMA)
+    state = ContactState()
+    for _ in range(1500):
+        rep = advance(floor, state, np.array([[0.0, -w]]), np.zeros(1), 2e-4, par, BOX, CHANNEL)
+    assert rep.contacts.partners(0) == [WALL_Y_LOW]
+    assert floor.position[0, 1] == pytest.approx(R + h - w / par.normal_stiffness, abs=1e-6 * w / par.normal_stiffness)
+
+    x0 = 0.1
+    drop = math.sqrt((D + 2 * h) ** 2 - R**2) + 0.02 * D
+    pocket = ParticleSet.from_discs([[x0 - R, R], [x0 + R, R], [x0, R + drop]], D, SIGMA, fixed=[True, True, False])
+    fext = np.array([[0, 0], [0, 0], [0, -w]], dtype=float)
+    state = ContactState()
+    for _ in range(1500):
+        rep = advance(pocket, state, fext, np.zeros(3), 2e-4, par, BOX, CHANNEL)
+    c = rep.contacts
+    assert c.partners(2) == [0, 1]
+    for j in (0, 1):
+        fn = c.normal_force_between(j, 2)
+        distance = float(np.linalg.norm(pocket.position[2] - pocket.position[j]))
+        assert distance == pytest.approx(D + 2 * h - fn / par.normal_stiffness, abs=1e-9 * D)
+        cos_alpha = math.sqrt(1.0 - (R / distance) ** 2)
+        assert fn == pytest.approx(w / (2 * cos_alpha), rel=1e-6)
+    assert pocket.position[2, 0] == pytest.approx(x0, abs=1e-12)
+
+
+@pytest.mark.parametrize("height", [-1e-4, math.inf, math.nan])
+def test_asperity_height_must_be_a_finite_non_negative_length(height):
+    with pytest.raises(ValueError, match="asperity_height"):
+        ContactParameters(asperity_height=height)
+
 # -- search ----------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("boundaries", [BoundaryConditions.fully_periodic(), CHANNEL, WALLS],

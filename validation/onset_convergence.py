@@ -11,9 +11,12 @@ Richardson extrapolation / GCI (Celik et al. 2008, safety factor 1.25) from the 
         --out docs/validation/onset_convergence_fine.md
     python validation/onset_convergence.py --resolutions 16 24 32 48 64 --scheme constrained \
         --settling-hold-time 10 --out docs/validation/onset_convergence_settled.md
+    python validation/onset_convergence.py --resolutions 8 12 16 24 32 48 64 --scheme constrained \
+        --settling-hold-time 10 --asperity-height 0.025 --out docs/validation/onset_convergence_asperities.md
 
 ``--settling-hold-time`` is how long [√(d/g)] the grain must stay at rest before the forcing starts (default 1, the
-case's). Each run is cached as JSON in ``validation/results_coupling/`` (``onset_*.json``), so resolutions can be run
+case's). ``--asperity-height`` [d] gives the contacts an asperity height h (``ContactParameters.asperity_height``,
+docs/method.md §6): the grain then rests 2h clear of its supports, and the pore under it is open. Each run is cached as JSON in ``validation/results_coupling/`` (``onset_*.json``), so resolutions can be run
 by separate processes and tabled together.
 
 About 5 minutes on one core for the default set; the finer constrained series about 15 minutes more.
@@ -30,6 +33,7 @@ import numpy as np
 
 from mics_core.cases.incipient_motion import IncipientMotionCase, SettlingSettings, run
 from mics_core.coupling import CouplingScheme
+from mics_core.parameters import ContactParameters
 from mics_core.parameters import GravityPlacement
 from mics_study.extract import grid_convergence
 
@@ -53,13 +57,16 @@ EVENTS = ("t_D", "t_D_star", "t_C1", "t_C2")
 RESULTS = Path(__file__).parent / "results_coupling"
 
 
-def measure(cells: int, scheme: CouplingScheme, placement: GravityPlacement, hold_time: float) -> dict:
-    """Events, γ statistics and the onset state of one run (cached)."""
-    path = RESULTS / f"onset_{scheme.value}_{placement.value}_c{cells}_hold{hold_time:g}.json"
+def measure(cells: int, scheme: CouplingScheme, placement: GravityPlacement, hold_time: float,
+            asperity_height: float = 0.0) -> dict:
+    """Events, γ statistics and the onset state of one run (cached); ``asperity_height`` in d."""
+    tag = f"_asperity{asperity_height:g}" if asperity_height else ""
+    path = RESULTS / f"onset_{scheme.value}_{placement.value}_c{cells}_hold{hold_time:g}{tag}.json"
     if path.exists():
         return json.loads(path.read_text())
+    contact = ContactParameters(asperity_height=asperity_height * IncipientMotionCase().particle_diameter)
     result = run(IncipientMotionCase(cells_per_diameter=cells, gravity_placement=placement, coupling_scheme=scheme,
-                                     settling=SettlingSettings(hold_time=hold_time)))
+                                     settling=SettlingSettings(hold_time=hold_time), contact=contact))
     lift_min, lift_positive = _lift_before_onset(result)
     st = result.statistics
     row = dict(events={e: result.events_normalised[e] for e in EVENTS},
@@ -87,6 +94,8 @@ def main() -> None:
                         help="only these couplings (default: all variants)")
     parser.add_argument("--settling-hold-time", type=float, default=SettlingSettings().hold_time,
                         help="time at rest before the forcing [√(d/g)]")
+    parser.add_argument("--asperity-height", type=float, default=0.0,
+                        help="contact asperity height h [d] (default 0: the discs touch)")
     args = parser.parse_args()
     resolutions = sorted(args.resolutions)
     variants = [v for v in VARIANTS if not args.scheme or v[0].value in args.scheme]
@@ -96,7 +105,7 @@ def main() -> None:
     for scheme, placement in variants:
         table = {}
         for n in resolutions:
-            r = measure(n, scheme, placement, args.settling_hold_time)
+            r = measure(n, scheme, placement, args.settling_hold_time, args.asperity_height)
             ev, st = r["events"], r["statistics"]
             table[n] = ev
             lines.append(
@@ -113,7 +122,8 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     finest = ", ".join(str(n) for n in resolutions[-3:])
     header = (f"Event times in t/√(d/g); Δt = 2e-4 s at every resolution; the grain at rest for "
-              f"{args.settling_hold_time:g} √(d/g) before the forcing; Richardson/GCI from {finest} cells per diameter.")
+              f"{args.settling_hold_time:g} √(d/g) before the forcing; contact asperity height {args.asperity_height:g} d; "
+              f"Richardson/GCI from {finest} cells per diameter.")
     text = header + "\n\n" + "\n".join(lines) + "\n\n" + "\n".join(gci_lines) + "\n"
     args.out.write_text(text)
     print(f"wrote {args.out}")

@@ -166,7 +166,8 @@ class IncipientMotionCase:
     cells_per_diameter : d/Δx (paper 8 → 48 × 40).
     bed_particles : number of fixed bed discs (paper 6).
     pocket : the mobile disc sits between bed discs ``pocket`` and ``pocket + 1`` (1-based; paper 3).
-    initial_gap : gap above the pocket at the start of settling, in d (default 0.05).
+    initial_gap : gap above the pocket at the start of settling, in d (default 0.05); with asperities
+        (``contact.asperity_height``) measured from where the contact surfaces touch.
     pressure_drop_ratio : r = ΔP/(ρ_s g d) (paper 1.02), ρ_s the particle density [choice].
     time_step : Δt [s] (paper 2e-4); None = Courant-limited from ``courant_number``.
     courant_number : when ``time_step`` is None, Δt = courant_number · Δx / √(ΔP/ρ_f) (the paper's
@@ -292,10 +293,11 @@ class IncipientMotionSetup:
     velocity_scale: float
 
 
-def pocket_height(diameter: float, bed_diameter: float) -> float:
+def pocket_height(diameter: float, bed_diameter: float, asperity_height: float = 0.0) -> float:
     """Height [m] of the centre of a disc of ``diameter`` resting on two touching bed discs of
-    ``bed_diameter`` above the bed-disc centres: √(((d + K)/2)² − (K/2)²)."""
-    return math.sqrt((0.5 * (diameter + bed_diameter)) ** 2 - (0.5 * bed_diameter) ** 2)
+    ``bed_diameter`` above the bed-disc centres: √(((d + K)/2 + 2h)² − (K/2)²), h the contacts' asperity height
+    (:class:`~mics_core.parameters.ContactParameters`; the contact surfaces touch, the discs do not)."""
+    return math.sqrt((0.5 * (diameter + bed_diameter) + 2.0 * asperity_height) ** 2 - (0.5 * bed_diameter) ** 2)
 
 
 def pressure_drop_of(case: IncipientMotionCase, ratio: float) -> float:
@@ -358,7 +360,7 @@ def build(case: IncipientMotionCase) -> IncipientMotionSetup:
     bed = np.column_stack([bed_x, np.full(case.bed_particles, 0.5 * bed_d)])
     upstream, downstream = case.pocket - 1, case.pocket
     mobile_x = 0.5 * (bed_x[upstream] + bed_x[downstream])
-    mobile_y = 0.5 * bed_d + pocket_height(d, bed_d) + case.initial_gap * d
+    mobile_y = 0.5 * bed_d + pocket_height(d, bed_d, case.contact.asperity_height) + case.initial_gap * d
     if mobile_y + 0.5 * d >= height:
         raise ValueError("the mobile disc does not fit below the lid")
     positions = np.vstack([bed, [[mobile_x, mobile_y]]])
