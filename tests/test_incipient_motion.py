@@ -8,6 +8,7 @@ import pytest
 from mics_core.cases.incipient_motion import EVENT_NAMES, TIME_SERIES_UNITS, IncipientMotionCase, SettlingFailed, run
 from mics_core.cases.incipient_motion import SettlingSettings
 from mics_core.io import read_run
+from mics_core.parameters import ContactParameters
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +115,43 @@ def test_settling_with_a_force_tolerance_starts_the_forcing_from_a_force_free_gr
     assert abs(quiet.time_series["drag_normalised"][0]) < 1e-3
     # measured: C1 0.9087 → 0.9063 √(d/g) (−0.3 %), the settled lift −8.8e-4 F_G
     assert quiet.events_normalised["t_C1"] == pytest.approx(default.events_normalised["t_C1"], rel=0.01)
+
+
+ASPERITY = 0.025  # asperity height h of the contacts [d] (docs/method.md §6)
+
+
+def _rough(cells: int = 8, **changes) -> IncipientMotionCase:
+    d = IncipientMotionCase().particle_diameter
+    return IncipientMotionCase(cells_per_diameter=cells, contact=ContactParameters(asperity_height=ASPERITY * d), **changes)
+
+
+def test_grain_on_asperities_rests_clear_of_its_supports_in_still_water():
+    """With contact asperities of height h the settled grain sits where its contact surfaces touch those of the two
+    pocket discs, a fluid gap of ≈ 2h from each, at the pivot angle asin(K/2 / (d + 2h)) (28.44° for h = 0.025 d), and
+    stays at rest with fluid forces below 1 % of F_G (issue 9 item 8 on the rough bed)."""
+    result = run(_rough(pressure_drop_ratio=0.0, forcing_steps=300))
+    ts, setup = result.time_series, result.setup
+    d, fg, h = result.case.particle_diameter, setup.submerged_weight, ASPERITY * result.case.particle_diameter
+    bed = setup.particles.position[setup.downstream_index]
+    gap = math.hypot(ts["position_x"][0] - bed[0], ts["position_y"][0] - bed[1]) - d
+    overlap = fg / (2 * math.cos(math.radians(28.44))) / result.case.contact.normal_stiffness
+    assert gap == pytest.approx(2 * h - overlap, abs=1e-3 * d)
+    assert math.degrees(ts["pivot_angle"][0]) == pytest.approx(math.degrees(math.asin(0.5 / (1 + 2 * ASPERITY))), abs=0.05)
+    drift = np.hypot(ts["position_x"] - ts["position_x"][0], ts["position_y"] - ts["position_y"][0])
+    assert drift.max() < 1e-4 * d
+    assert np.abs(ts["drag"]).max() < 0.01 * fg
+    assert np.abs(ts["lift"]).max() < 0.01 * fg
+
+
+@pytest.mark.slow
+def test_onset_on_asperities_converges_in_the_grid():
+    """The paper's case with asperities of 0.025 d: C1 at 16 and 32 cells per d agree within 1 % (docs/validation.md
+    §7.5b; measured 0.827 and 0.832 √(d/g)). With touching discs (h = 0) the same two runs give 0.942 and 1.011, and C1
+    keeps rising to 1.100 at 64 cells per d. About 2 min."""
+    settled = SettlingSettings(hold_time=10.0)
+    coarse = run(_rough(16, settling=settled)).events_normalised["t_C1"]
+    fine = run(_rough(32, settling=settled)).events_normalised["t_C1"]
+    assert fine == pytest.approx(coarse, rel=0.01)
 
 
 def test_text_progress_reports_phases_and_an_eta():
