@@ -4,10 +4,10 @@ Force laws (per metre of span; a contact between particle i and its partner j, o
 ------------------------------------------------------------------------------------------
 Geometry. n is the unit normal from the centre of i towards the partner (for a wall: minus the
 wall's inward normal), t = ẑ × n = (−n_y, n_x). Overlap δ = R_i + R_j − |X_j − X_i| (minimum
-image on periodic axes), or δ = R_i − h for a wall at distance h from the centre. R is the contact radius: the
-disc radius plus ``ContactParameters.asperity_height`` (default 0; roughness that carries the load, not the flow). The contact
-point is c = X_i + (R_i − δ/2) n, the lever arms are R_i − δ/2 and R_j − δ/2 (both forces act at
-the same point, so angular momentum is conserved exactly).
+image on periodic axes), or δ = R_i − ℓ for a wall at distance ℓ from the centre. R is the contact radius: the
+disc radius plus the asperity height h (``ContactParameters.asperity_height``, default 0; roughness that carries
+the load, not the flow). The contact point is c = X_i + (R_i − δ/2) n, the lever arms are R_i − δ/2 and
+R_j − δ/2 (both forces act at the same point, so angular momentum is conserved exactly).
 
 Normal force (compressive positive), applied as −f_n n on i and +f_n n on j::
 
