@@ -135,7 +135,7 @@ def test_grain_on_asperities_rests_clear_of_its_supports_in_still_water():
     bed = setup.particles.position[setup.downstream_index]
     gap = math.hypot(ts["position_x"][0] - bed[0], ts["position_y"][0] - bed[1]) - d
     overlap = fg / (2 * math.cos(math.radians(28.44))) / result.case.contact.normal_stiffness
-    assert gap == pytest.approx(2 * h - overlap, abs=1e-3 * d)
+    assert gap == pytest.approx(2 * h - overlap, abs=1e-4 * d)  # friction carries a little: measured 5e-6 d off
     assert math.degrees(ts["pivot_angle"][0]) == pytest.approx(math.degrees(math.asin(0.5 / (1 + 2 * ASPERITY))), abs=0.05)
     drift = np.hypot(ts["position_x"] - ts["position_x"][0], ts["position_y"] - ts["position_y"][0])
     assert drift.max() < 1e-4 * d
