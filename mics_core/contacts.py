@@ -405,7 +405,7 @@ class ContactPlan:
         self.eta_t_ratio = math.sqrt(self.ratio) if parameters.tangential_damping else 0.0
         self.rule = 1 if parameters.contact_end is ContactEnd.FORCE else 0
         self.damping = damping_ratio(parameters.restitution)
-        self.radius = particles.radius + parameters.asperity_height if parameters.asperity_height else particles.radius
+        self.radius = particles.radius + parameters.asperity_height  # contact radii (+ 0.0 leaves them bit for bit)
         self.mass = particles.mass
         self.inertia = particles.inertia
         self.all_fixed = _every_particle_fixed(particles)
