@@ -61,6 +61,14 @@ def pore_series(cells: int, asperity_height: float) -> dict:
     return result
 
 
+def _inside_triangle(x: np.ndarray, y: np.ndarray, a, b, c) -> np.ndarray:
+    """Mask of the points (x, y) strictly inside the triangle a, b, c (the signs of the three edge cross products)."""
+    def side(p, q):
+        return (q[0] - p[0]) * (y - p[1]) - (q[1] - p[1]) * (x - p[0])
+    s1, s2, s3 = side(a, b), side(b, c), side(c, a)
+    return ((s1 > 0) & (s2 > 0) & (s3 > 0)) | ((s1 < 0) & (s2 < 0) & (s3 < 0))
+
+
 def _measure(case: IncipientMotionCase, path: Path) -> dict:
     data = read_run(path)
     setup = build(case)
@@ -74,12 +82,7 @@ def _measure(case: IncipientMotionCase, path: Path) -> dict:
         position = snap["particle_position"]
         a, b, c = position[up], position[down], position[mobile]
         fluid = snap["volume_fraction"] <= 0.0
-        # inside the triangle a, b, c (barycentric signs)
-        def side(p, q):
-            return (q[0] - p[0]) * (y - p[1]) - (q[1] - p[1]) * (x - p[0])
-        s1, s2, s3 = side(a, b), side(b, c), side(c, a)
-        inside = ((s1 > 0) & (s2 > 0) & (s3 > 0)) | ((s1 < 0) & (s2 < 0) & (s3 < 0))
-        pore = fluid & inside
+        pore = fluid & _inside_triangle(x, y, a, b, c)
         above = fluid & (np.abs(x - c[0]) <= 0.25 * d) & (np.abs(y - (c[1] + d)) <= 0.25 * d)
         p = snap["pressure"]
         times.append(snap["time"])
