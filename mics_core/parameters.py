@@ -123,6 +123,9 @@ class PressureSettings:
         ε_φ: relative residual ‖r‖₂/‖b‖₂ asked of the first Bi-CGSTAB solve.
     tightening : float
         0 < α ≤ 1: the k-th solve is asked for α^k ε_φ (α = 1: every solve for ε_φ).
+    target_fraction : float
+        0 ≤ θ ≤ 1: the k-th solve is asked for min(α^k ε_φ, θ D₀/max|D^k|), enough to bring the divergence to θ D₀ in
+        one solve (default 0.25); 0: the sequence α^k ε_φ alone (the paper's C-HSMAC as first implemented).
     max_outer_iterations : int
         C-HSMAC iterations before the step fails.
     max_inner_iterations : int
@@ -133,6 +136,7 @@ class PressureSettings:
     divergence_tolerance: float = 1.0e-6
     solver_tolerance: float = 1.0e-3
     tightening: float = 0.1
+    target_fraction: float = 0.25
     max_outer_iterations: int = 20
     max_inner_iterations: int = 200
     preconditioner: Preconditioner = Preconditioner.MULTIGRID
@@ -141,6 +145,7 @@ class PressureSettings:
         require_positive(self, "divergence_tolerance", "1/s", allow_zero=True)  # 0: iterate to max_outer_iterations
         require_positive(self, "solver_tolerance", "1")
         require_positive(self, "tightening", "1", at_most=1.0)
+        require_positive(self, "target_fraction", "1", allow_zero=True, at_most=1.0)
         require_whole_number(self, "max_outer_iterations")
         require_whole_number(self, "max_inner_iterations")
 
@@ -206,7 +211,8 @@ def require_positive(settings, name: str, unit: str, allow_zero: bool = False, a
         raise ValueError(f"{type(settings).__name__}.{name} must be {what} "
                          f"{'≥' if allow_zero else '>'} 0 [{unit}], got {value!r}")
     if at_most is not None and value > at_most:
-        raise ValueError(f"{type(settings).__name__}.{name} must lie in (0, {at_most:g}], got {value!r}")
+        raise ValueError(f"{type(settings).__name__}.{name} must lie in {'[' if allow_zero else '('}0, {at_most:g}], "
+                         f"got {value!r}")
 
 
 def require_whole_number(settings, name: str, allow_none: bool = False) -> None:

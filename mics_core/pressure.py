@@ -308,10 +308,10 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
     outer, inner, max_div = pk.chsmac(
         face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
         float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
-        int(settings.max_outer_iterations), int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps,
-        h.level_offset, h.level_dims, h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor,
-        h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs,
-        s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients))
+        float(settings.target_fraction), int(settings.max_outer_iterations), int(settings.max_inner_iterations),
+        s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims, h.two_colour, h.neighbour, h.parent, h.slot_kind,
+        h.factor, h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution,
+        s.level_rhs, s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients))
     return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))
 
 
@@ -358,7 +358,8 @@ def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.nda
         h = s.hierarchy
         outer, inner, max_divergence = pk.chsmac(
             face_velocity, pressure, beta, GHOST, nx, ny, ws.spacing, ws.codes, dt, tolerance,
-            float(settings.solver_tolerance), float(settings.tightening), max_outer - solves,
+            float(settings.solver_tolerance), float(settings.tightening), float(settings.target_fraction),
+            max_outer - solves,
             int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims,
             h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor, h.boundary_factor, h.weight,
             h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi,
@@ -474,7 +475,7 @@ def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.n
         outer, inner, max_divergence, most = pk.chsmac_factored(
             face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
             float(settings.divergence_tolerance), float(settings.solver_tolerance * settings.tightening ** outer_total),
-            float(settings.tightening), budget, inner_budget, h.singular, h.slot_kind, h.neighbour,
+            float(settings.tightening), float(settings.target_fraction), budget, inner_budget, h.singular, h.slot_kind, h.neighbour,
             h.weight, h.boundary_weight, h.diagonal, d.gauge, *d.factors, f.factor_work, s.work, s.rhs, ws.phi,
             ws.divergence, bool(refresh_coefficients))
         refresh_coefficients = False

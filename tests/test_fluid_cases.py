@@ -128,7 +128,12 @@ def test_two_layer_fluid_stays_at_rest(bcs, smeared):
     # β_f (p_j − p_{j−1})/Δy = (1 − ρ_f β_f) g_y  ⇔  p_{j−1} − p_j = 9.8 Δy (ρ̄_f − ρ_f), ρ̄_f = ½(ρ_{j−1} + ρ_j)
     p = grid.interior(state.pressure)
     expected = np.sum(9.8 * grid.dy * (0.5 * (rho[1:] + rho[:-1]) - 1000.0))
-    assert p[:, 0].mean() - p[:, -1].mean() == pytest.approx(expected, rel=1e-9)
+    # to the projection's tolerance: a divergence D₀ is removed by a pressure correction of order
+    # ρ D₀ L²/Δt = 2500 · 1e-9 · (0.025 m)² / 1e-3 s ≈ 1.6e-6 Pa (measured: 1.9e-7 Pa, each solve asked for 0.25 D₀;
+    # 1e-9 of the 165 Pa before, when a second solve took the divergence to ≈ 0.01 D₀); a wrong discrete balance is off
+    # by O(ρ g Δy) ≈ 30 Pa
+    resolution = 2500.0 * settings.pressure.divergence_tolerance * grid.length_y ** 2 / settings.time_step
+    assert p[:, 0].mean() - p[:, -1].mean() == pytest.approx(expected, abs=resolution)
 
 
 def test_lid_driven_cavity_bounded_mass_conserving_and_ghia():

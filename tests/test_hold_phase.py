@@ -152,9 +152,12 @@ def test_direct_held_pressure_solve_agrees_with_the_iterative_one_to_its_toleran
 
     Why these tolerances: ITERATIVE stops when max|div û| < D₀ = 1e-6 1/s; relative to the flow's divergence scale
     max|u|/Δx ≈ 0.3 m/s / 1.25 mm = 240 1/s that is ≈ 4e-9 per step, so over 100 steps the two solutions may drift
-    apart by up to ≈ 4e-7 of the flow (measured: 1.3e-8 of the force, 3e-8 of the velocity, 1.5e-7 of the pressure
-    range). The bound asserted is 1e-6. That the difference *is* the iterative solver's error is checked directly:
-    DIRECT is at least ten times closer to I' than ITERATIVE is (measured 25–440 times), in every compared quantity.
+    apart by up to ≈ 4e-7 of the flow. Measured, with each solve asked for 0.25 D₀ (``PressureSettings.target_fraction``,
+    the default): 2.6e-7 of the force, 5.1e-7 of the velocity, 2.3e-6 of the pressure range (with the paper's
+    sequence α^k ε_φ alone, whose second solve ends near 0.01 D₀: 1.3e-8, 3e-8, 1.5e-7). The pressure's relative
+    difference is ≈ 5 times the velocity's under either; the bounds asserted are 1e-6 for force and velocity and 5e-6
+    for the pressure. That the difference *is* the iterative solver's error is checked directly: DIRECT is at least
+    ten times closer to I' than ITERATIVE is, in every compared quantity.
     """
     runs = {"direct": _held_run(True, HeldPressureSolve.DIRECT), "iterative": _held_run(True),
             "tight": _held_run(True, HeldPressureSolve.ITERATIVE, divergence_tolerance=1e-9)}
@@ -179,7 +182,7 @@ def test_direct_held_pressure_solve_agrees_with_the_iterative_one_to_its_toleran
                 np.abs(reports[a].equation_15_force[k] - reports[b].equation_15_force[k]).max() / force_scale])
             np.maximum(values, difference, out=values)
     assert runs["direct"].workspace.constraint.hold.direct is not None
-    assert np.all(worst[("direct", "iterative")] <= 1e-6), worst
+    assert np.all(worst[("direct", "iterative")] <= np.array([1e-6, 1e-6, 5e-6, 1e-6])), worst
     assert np.all(worst[("direct", "tight")] <= 0.1 * worst[("iterative", "tight")]), worst
 
 

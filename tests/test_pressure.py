@@ -186,6 +186,42 @@ def test_project_leaves_divergence_below_tolerance(bc, preconditioner):
     np.testing.assert_array_equal(filled, p)
 
 
+@pytest.mark.parametrize("bc", ALL, ids=IDS)
+def test_solve_target_meets_the_divergence_tolerance_in_one_solve(bc):
+    """PressureSettings.target_fraction θ (docs/method.md §4.3): asked for min(α^k ε_φ, θ D₀/max|D^k|), one solve
+    takes a random divergence (max|D⁰| ≈ 1e8 D₀) below D₀ where the paper's sequence α^k ε_φ alone needs at least
+    two (ε_φ = 1e-3 leaves ≈ 1e5 D₀); both end below D₀, and their faces differ by a gradient field whose divergence
+    is below 2 D₀, i.e. by less than ≈ 2 D₀ L (L the domain's larger side)."""
+    grid, rho = grid_and_density((24, 20), seed=1)
+    beta = P.face_coefficients(rho, grid, bc)
+    faces, reports = {}, {}
+    for theta in (0.0, 0.25):
+        face = random_faces(grid, bc, seed=2)
+        settings = PressureSettings(divergence_tolerance=1e-6, target_fraction=theta)
+        reports[theta] = P.project(face, grid.new_scalar(), beta, grid, bc, 2e-4, settings)
+        assert reports[theta].converged
+        assert np.abs(P.divergence(face, grid)).max() < settings.divergence_tolerance
+        faces[theta] = face
+    assert reports[0.0].outer_iterations >= 2
+    assert reports[0.25].outer_iterations == 1
+    bound = 2.0 * 1e-6 * max(grid.length_x, grid.length_y)
+    assert np.abs(faces[0.25] - faces[0.0]).max() < bound
+
+
+def test_solve_tolerance_rule():
+    """ε_k = min(α^k ε_φ, θ D₀/max|D^k|); θ = 0 or D₀ = 0 (iterate to the outer limit): the sequence alone."""
+    from mics_core.kernels.pressure_kernels import solve_tolerance
+
+    assert solve_tolerance(1e-3, 0.25, 1e-6, 1e-2) == pytest.approx(2.5e-5)  # a large divergence: θ D₀/max|D|
+    assert solve_tolerance(1e-3, 0.25, 1e-6, 1e-5) == 1e-3  # small: the sequence is already enough
+    assert solve_tolerance(1e-3, 0.0, 1e-6, 1e-2) == 1e-3
+    assert solve_tolerance(1e-3, 0.25, 0.0, 1e-2) == 1e-3
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="target_fraction"):
+            PressureSettings(target_fraction=bad)
+    assert PressureSettings(target_fraction=0.0).target_fraction == 0.0
+
+
 def test_project_returns_immediately_when_divergence_free_and_reports_failure():
     grid, rho = grid_and_density((24, 20), seed=1)
     beta = P.face_coefficients(rho, grid, CHANNEL)

@@ -246,7 +246,8 @@ def test_every_coupled_case_type_takes_the_coupling_options_and_they_reach_the_c
     gets no coupling settings of its own, so it runs its own defaults (the continuous wall shear). The default case
     is a new one since the default wall shear became 'continuous'; a spec that states the old values ('cell', τ = Δt,
     the semi-Lagrangian rate) has the id the default case had before, so finished studies that ran with 'cell' keep
-    their cases when their specs say so."""
+    their cases when their specs say so (for the case types with a pressure section, with ``target_fraction: 0``, the
+    pressure solve those cases ran with)."""
     from mics_core.rigid_constraint import CouplingSettings, WallShearModel
     from mics_study.sweep import case_identifier
     model = registry.case_type(case_type).model
@@ -262,7 +263,11 @@ def test_every_coupled_case_type_takes_the_coupling_options_and_they_reach_the_c
     stated = model.model_validate({"wall_shear": "continuous", "sub_grid_time_scale": None,
                                    "advection_rate": "semi_lagrangian"})
     assert case_identifier(stated, case_type) == case_identifier(default, case_type)
-    cell = model.model_validate({"wall_shear": "cell", "sub_grid_time_scale": None, "advection_rate": "semi_lagrangian"})
+    # a default pressure section (incipient_motion, scene) holds target_fraction; the other types' default is null (the
+    # core case's own settings), so their ids do not hold it
+    earlier_pressure = {"pressure": {"target_fraction": 0}} if case_type in ("incipient_motion", "scene") else {}
+    cell = model.model_validate({"wall_shear": "cell", "sub_grid_time_scale": None, "advection_rate": "semi_lagrangian",
+                                 **earlier_pressure})
     assert case_identifier(cell, case_type) == CELL_CASE_IDS[case_type]
     coupling, _ = _built_coupling(case_type, cell)
     assert coupling.wall_shear is WallShearModel.CELL

@@ -76,10 +76,13 @@ def test_a_field_added_later_keeps_the_ids_of_finished_cases_at_its_original_val
 def test_the_default_incipient_motion_case_keeps_its_id():
     """The id every finished study directory relies on. If this fails, a change has renamed every finished case
     (users' studies would re-run from nothing): mark new fields added_field(value), or change the id only on purpose.
-    Changed on purpose once: the default wall shear became 'continuous' (new physics, so new cases); the cases run
-    before keep their id when the spec says ``wall_shear: cell``."""
-    assert identifier({}) == "b48fe3a2f2edcfc9"
-    assert identifier({"wall_shear": "cell"}) == "89adce0e13c9384d"
+    Changed on purpose twice, each time keeping the earlier cases' ids for a spec that states the earlier setting:
+    the default wall shear became 'continuous' (new physics; ``wall_shear: cell`` kept the cases run before), then each
+    pressure solve was asked for 0.25 D₀ (``pressure.target_fraction``; results move within the projection's
+    tolerance, but they are not the same numbers; ``target_fraction: 0`` keeps the cases run before)."""
+    assert identifier({}) == "9960ddeb706ab274"
+    assert identifier({"pressure": {"target_fraction": 0}}) == "b48fe3a2f2edcfc9"
+    assert identifier({"wall_shear": "cell", "pressure": {"target_fraction": 0}}) == "89adce0e13c9384d"
 
 
 def test_case_id_is_stable_across_processes():

@@ -259,8 +259,25 @@ def max_abs(a):
 
 
 @njit(cache=True)
+def solve_tolerance(sequence_tolerance, target_fraction, divergence_tolerance, max_divergence):
+    """Relative residual ε_k asked of the k-th C-HSMAC solve (docs/method.md §4.3):
+
+        ε_k = min(α^k ε_φ, θ D₀ / max|D^k|)
+
+    ``sequence_tolerance`` α^k ε_φ (the paper's sequence), ``target_fraction`` θ [1] (0: the sequence alone),
+    ``divergence_tolerance`` D₀ and ``max_divergence`` max|D^k| [1/s]. The second term asks one solve to bring the
+    divergence to θ D₀, below the stopping criterion D₀ (the residual is a 2-norm, the criterion a maximum, hence the
+    margin θ < 1), instead of stopping it at α^k ε_φ of a right-hand side that is already small and solving again.
+    With D₀ = 0 (iterate to the outer limit) the sequence alone applies.
+    """
+    if target_fraction > 0.0 and divergence_tolerance > 0.0 and max_divergence > 0.0:
+        return min(sequence_tolerance, target_fraction * divergence_tolerance / max_divergence)
+    return sequence_tolerance
+
+
+@njit(cache=True)
 def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
-           solver_tolerance, tightening, max_outer, max_inner, kind, singular, sweeps,
+           solver_tolerance, tightening, target_fraction, max_outer, max_inner, kind, singular, sweeps,
            level_offset, level_dims, two_colour, neighbour, parent, slot_kind, factor, boundary_factor,
            weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div, refresh=True):
     """C-HSMAC (paper eqs. 9–11, docs/method.md §4.3), in place on ``face_velocity`` and ``pressure``.
@@ -269,7 +286,8 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
     coefficients already in the hierarchy arrays — valid only when they were built from this same ``beta``.
 
     for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
-    Bi-CGSTAB to the relative tolerance α^k ε_φ; p ← p + φ; û ← û − Δt β_f δφ/δx|_f.
+    Bi-CGSTAB to the relative tolerance ε_k = min(α^k ε_φ, θ D₀/max|D^k|) (:func:`solve_tolerance`; θ =
+    ``target_fraction``, 0: α^k ε_φ alone); p ← p + φ; û ← û − Δt β_f δφ/δx|_f.
     Singular operator (no outflow): zero-mean right-hand side, zero-mean φ. Ghosts of p refilled.
 
     Returns
@@ -293,7 +311,8 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
         for c in range(n):
             phi[c] = 0.0
         # zero start; only the iteration count is used, so the final true residual is skipped
-        iterations, _ = bicgstab(rhs, phi, tolerance, max_inner, kind, level_offset, level_dims, two_colour,
+        target = solve_tolerance(tolerance, target_fraction, divergence_tolerance, max_div)
+        iterations, _ = bicgstab(rhs, phi, target, max_inner, kind, level_offset, level_dims, two_colour,
                                  neighbour, weight, diagonal, parent, inverse, x_all, rhs_all, sweeps, work, False)
         if singular:
             remove_mean(phi, n)
@@ -307,14 +326,14 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
 
 @njit(cache=True)
 def chsmac_factored(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
-                    solver_tolerance, tightening, max_outer, max_inner, singular, slot_kind, neighbour, weight,
-                    boundary_weight, diagonal, gauge, permutation, lower_start, lower_index, lower_value, ldl_diagonal,
-                    factor_work, work, rhs, phi, div, refresh):
+                    solver_tolerance, tightening, target_fraction, max_outer, max_inner, singular, slot_kind,
+                    neighbour, weight, boundary_weight, diagonal, gauge, permutation, lower_start, lower_index,
+                    lower_value, ldl_diagonal, factor_work, work, rhs, phi, div, refresh):
     """:func:`chsmac` with every solve by :func:`~mics_core.kernels.linear_kernels.bicgstab_factored`: Bi-CGSTAB on
     the current operator ∇·(β∇φ), right-preconditioned by the LDLᵀ factors of a nearby operator (docs/method.md §4.3).
 
     The C-HSMAC iteration and its criteria are those of :func:`chsmac` — D^k = div û^k, stop when max|D^k| < D₀,
-    each solve to the relative residual α^k ε_φ of the *current* operator, p ← p + φ, û ← û − Δt β_f δφ/δx|_f —;
+    each solve to the relative residual ε_k (:func:`solve_tolerance`) of the *current* operator, p ← p + φ, û ← û − Δt β_f δφ/δx|_f —;
     only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from ``beta`` first (the coarse
     levels are not used and not touched).
 
@@ -339,7 +358,8 @@ def chsmac_factored(face_velocity, pressure, beta, g, nx, ny, spacing, codes, ti
             break
         for c in range(n):
             phi[c] = 0.0
-        iterations, _ = bicgstab_factored(rhs, phi, tolerance, max_inner, nx, ny, neighbour, weight, diagonal,
+        target = solve_tolerance(tolerance, target_fraction, divergence_tolerance, max_div)
+        iterations, _ = bicgstab_factored(rhs, phi, target, max_inner, nx, ny, neighbour, weight, diagonal,
                                           singular, gauge, permutation, lower_start, lower_index, lower_value,
                                           ldl_diagonal, factor_work, work)
         if singular:
