@@ -444,12 +444,11 @@ class ContinuousWallShear:
         self.torque = np.zeros(particles.count)
         if coefficient <= 0.0 or particles.count == 0:
             return
-        wall_length = np.zeros((nx, ny))
-        _pkernels.boundary_length(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
-                                  grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, wall_length)
-        facing = np.zeros((4, nx, ny))
-        _pkernels.boundary_length_facing(particles.position, particles.radius, grid.origin_x, grid.origin_y, grid.dx,
-                                         grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0, facing)
+        wall_length = np.empty((nx, ny))
+        facing = np.empty((4, nx, ny))
+        _pkernels.boundary_length_and_facing(particles.position, particles.radius, grid.origin_x, grid.origin_y,
+                                             grid.dx, grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0,
+                                             wall_length, facing)
         mask = _single_body_cells(coverage, boundaries)
         _ckernels.wall_shear_geometry(coverage.offsets, coverage.cell_index, coverage.offset,
                                       np.ascontiguousarray(fraction), wall_length, facing, mask, nx, ny,
@@ -470,16 +469,9 @@ class ContinuousWallShear:
 
 def _face_fluid_fraction(fraction: np.ndarray, periodic: tuple[bool, bool], out: np.ndarray) -> np.ndarray:
     """1 − α_f on every face, α_f = ½(α_L + α_R) (the rigid-motion face rule); boundary faces of non-periodic
-    axes 1 (their normal velocity belongs to the boundary condition)."""
-    nx, ny = fraction.shape
-    out.fill(1.0)
-    for axis in (0, 1):
-        # the faces normal to ``axis`` and the cells, both with ``axis`` first: faces k − 1 | k lie around face k
-        faces = np.moveaxis(out[axis, :nx + (axis == 0), :ny + (axis == 1)], axis, 0)
-        cells = np.moveaxis(fraction, axis, 0)
-        faces[1:-1] = 1.0 - 0.5 * (cells[:-1] + cells[1:])
-        if periodic[axis]:
-            faces[0] = faces[-1] = 1.0 - 0.5 * (cells[-1] + cells[0])
+    axes 1 (their normal velocity belongs to the boundary condition)
+    (:func:`~mics_core.kernels.constraint_kernels.face_fluid_fraction`)."""
+    _ckernels.face_fluid_fraction(np.ascontiguousarray(fraction), bool(periodic[0]), bool(periodic[1]), out)
     return out
 
 
@@ -788,7 +780,6 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
 
     # A, V of the mixture velocity (predict() also fills the mixture β and faces, which we replace)
     predict(state, grid, boundaries, fluid, settings, fws, timer)
-    interior = (slice(None), slice(g, g + nx), slice(g, g + ny))
     u_n = ws.u_n
     viscous_force = ws.viscous_force  # ∇·τ [N/m³]
     fluid_increment = ws.fluid_increment
@@ -796,9 +787,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     # wall shear on the fluid part of partially covered cells (module docstring, step 1)
     continuous = None
     if coupling.wall_shear is WallShearModel.CONTINUOUS:
-        u_n[...] = state.velocity[interior]
-        np.multiply(fws.viscous, grid.interior(state.density), out=viscous_force)
-        fluid_increment[...] = (1.0 - fraction) * dt * (fws.advection + viscous_force / rho_f)
+        _ckernels.continuous_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction,
+                                             rho_f, dt, g, nx, ny, u_n, fluid_increment, viscous_force)
         continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
                                          coupling.wall_friction, sub_grid_time(coupling, dt))
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)

@@ -130,7 +130,7 @@ def wall_shear_geometry(offsets, cell_index, offset, fraction, wall_length, faci
       no-slip shear is no longer counted twice; it tends to ν/h² as α_c → 0 and to 0 as α_c → 1;
     * neighbour's wall (cell c with α_c < 1 next to a cell a, across the face normal to axis d, whose boundary
       faces c): k_c += (c/2) ν ℓ_a,d α_a²/((3 − 2 α_a) h_d² h_⊥), ℓ_a,d the projected boundary length in a
-      facing c (``facing``, :func:`~mics_core.kernels.particle_kernels.boundary_length_facing`). It supplies the
+      facing c (``facing``, :func:`~mics_core.kernels.particle_kernels.boundary_length_and_facing`). It supplies the
       half of the wall shear that the stencil misses when the wall is near the face (ν/h² at α_a = 1, matching the
       own-wall term of c when the wall crosses into c), and vanishes as α_a → 0.
 
@@ -282,6 +282,48 @@ def mobile_predictor_parts(velocity, advection, viscous, density, fraction, fric
                 friction = (friction_factor[i, j] * (u - body)) * chi
                 fluid_increment[a, i, j] = increment + friction
                 friction_density[a, i, j] = _friction_density(friction, al, rho_f, dt)
+
+
+@njit(cache=True)
+def continuous_predictor_parts(velocity, advection, viscous, density, fraction, rho_f, dt, g, nx, ny, u_n,
+                               fluid_increment, viscous_force):
+    """:func:`mobile_predictor_parts` for the continuous wall-shear model, before its wall shear is added:
+
+        uⁿ_c = u_c,   ∇·τ = V ρ_c,   Δu = (1 − α_c) Δt (A + ∇·τ/ρ_f)
+
+    per component and interior cell; writes ``u_n``, ``fluid_increment`` [m/s] and ``viscous_force`` [N/m³], all
+    (2, nx, ny). The wall shear's Δu (:func:`wall_shear_increment`) is added to ``fluid_increment`` by the caller.
+    """
+    for a in range(2):
+        for i in range(nx):
+            for j in range(ny):
+                u_n[a, i, j] = velocity[a, g + i, g + j]
+                vf, increment = _fluid_increment(a, i, j, fraction[i, j], advection, viscous, density, rho_f, dt, g)
+                viscous_force[a, i, j] = vf
+                fluid_increment[a, i, j] = increment
+
+
+@njit(cache=True)
+def face_fluid_fraction(fraction, periodic_x, periodic_y, out):
+    """1 − α_f on every face, α_f = ½(α_L + α_R) of the two cells the face separates (the rigid-motion face rule),
+    into ``out`` (2, nx + 1, ny + 1) [1]. Boundary faces of a non-periodic axis get 1 (their normal velocity belongs
+    to the boundary condition); on a periodic axis the two end faces are one face between the last and the first
+    cell. Entries that are no face (out[0, :, ny], out[1, nx, :]) are 1.
+    """
+    nx, ny = fraction.shape
+    out[:, :, :] = 1.0
+    for a in range(2):
+        di = 1 if a == 0 else 0
+        dj = 1 - di
+        periodic = periodic_x if a == 0 else periodic_y
+        for i in range(nx):
+            for j in range(ny):
+                if (i if a == 0 else j) > 0:  # the face on the low side of cell (i, j) along a
+                    out[a, i, j] = 1.0 - 0.5 * (fraction[i - di, j - dj] + fraction[i, j])
+                elif periodic:  # the face between the last cell and this first one, held at both ends
+                    value = 1.0 - 0.5 * (fraction[i - di + di * nx, j - dj + dj * ny] + fraction[i, j])
+                    out[a, i, j] = value
+                    out[a, i + di * nx, j + dj * ny] = value
 
 
 @njit(cache=True)

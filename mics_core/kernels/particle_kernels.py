@@ -455,16 +455,19 @@ def boundary_sample(centre_x, centre_y, r, s, n, origin_x, origin_y, dx, dy, nx,
 
 
 @njit(cache=True)
-def boundary_length_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny, periodic_x, periodic_y,
-                           samples_per_cell, out):
-    """Projected length [m] of every disc's circumference inside each cell, split by the side its outward normal
-    faces: ``out`` (4, nx, ny), zeroed here, holds Σ arc · max(±n_x, 0) (indices 0: +x, 1: −x) and
-    Σ arc · max(±n_y, 0) (2: +y, 3: −y), n the outward unit normal at the arc's midpoint.
+def boundary_length_and_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny, periodic_x, periodic_y,
+                               samples_per_cell, length, facing):
+    """:func:`boundary_length` into ``length`` (nx, ny) and, from the same arcs in the same pass, the projected length
+    [m] of every disc's circumference inside each cell split by the side its outward normal faces: ``facing``
+    (4, nx, ny) holds Σ arc · max(±n_x, 0) (indices 0: +x, 1: −x) and Σ arc · max(±n_y, 0) (2: +y, 3: −y), n the
+    outward unit normal at the arc's midpoint. Both are zeroed here.
 
-    The same arcs and cell assignment as :func:`boundary_length`; a wall piece parallel to a cell's +x face
-    contributes its full length to index 0 (docs/method.md §8b, the continuous wall shear).
+    The same arcs and cell assignment as :func:`boundary_length` (and the same sums, term by term); a wall piece
+    parallel to a cell's +x face contributes its full length to ``facing[0]`` (docs/method.md §8b, the continuous
+    wall shear).
     """
-    out[:, :, :] = 0.0
+    length[:, :] = 0.0
+    facing[:, :, :] = 0.0
     h = min(dx, dy)
     for k in range(position.shape[0]):
         r = radius[k]
@@ -474,15 +477,15 @@ def boundary_length_facing(position, radius, origin_x, origin_y, dx, dy, nx, ny,
             i, j, c, sn = boundary_sample(position[k, 0], position[k, 1], r, s, n, origin_x, origin_y, dx, dy, nx, ny,
                                           periodic_x, periodic_y)
             if 0 <= i < nx and 0 <= j < ny:
+                length[i, j] += arc
                 if c > 0.0:
-                    out[0, i, j] += arc * c
+                    facing[0, i, j] += arc * c
                 else:
-                    out[1, i, j] -= arc * c
+                    facing[1, i, j] -= arc * c
                 if sn > 0.0:
-                    out[2, i, j] += arc * sn
+                    facing[2, i, j] += arc * sn
                 else:
-                    out[3, i, j] -= arc * sn
-    return out
+                    facing[3, i, j] -= arc * sn
 
 
 @njit(cache=True)
