@@ -103,6 +103,23 @@ def test_settling_disc_converges_in_the_time_step_with_a_fixed_sub_grid_time_sca
     assert abs(re[0] / limit - 1.0) < 0.01, re
 
 
+@pytest.mark.slow
+def test_held_disc_stokes_drag_converges_in_the_time_step_with_a_fixed_sub_grid_time_scale():
+    """The settling frame's held disc at Re = 0.1 (Faxén's confined Stokes drag, d/H = 1/8), 8 cells per d, 2 s,
+    τ = Δx²/(12 ν), ν Δt/Δx² = 1/12, 1/24, 1/48 (≈ 2 min): F/(μ U) moves by less than 0.1 % over the three steps.
+    Measured with the continuous wall shear (the default): −0.224 / −0.217 / −0.244 % from Faxén; with τ = Δt it has no
+    Δt → 0 limit in sight: −0.224 / +0.308 / +0.769 % (the cell wall shear: −2.12 / −1.34 / −0.64 %, τ fixed
+    −2.121 / −2.119 / −2.119 %). `python validation/sub_grid_time_scale.py`, docs/validation.md §7.2a."""
+    from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
+
+    base = ChannelFrameCase(cells_per_diameter=8, reynolds=0.1, duration=2.0)
+    tau = formulas.viscous_time(1.0 / 12.0, base.diameter / 8, base.fluid.kinematic_viscosity)
+    drags = [frame_drag_coefficient(dataclasses.replace(base, viscous_number=kappa, sub_grid_time_scale=tau))[0]
+             for kappa in (1.0 / 12.0, 1.0 / 24.0, 1.0 / 48.0)]
+    errors = [d * base.reynolds / 2.0 / faxen_drag(1.0 / base.width) - 1.0 for d in drags]
+    assert max(errors) - min(errors) < 1e-3, errors
+
+
 def test_the_face_memory_survives_a_restarted_clock_and_is_dropped_when_particles_are_placed():
     """With τ > Δt the next step adds λ (û − interp u) of the last one. Restarting the clock between phases only
     relabels t and the step counter, so the step after it must be the one it would have been, bit for bit; placing

@@ -152,8 +152,10 @@ class ChannelFrameCase:
     (the drag is steady to 1e-6 after ≈ 0.8 s at Re ≈ 15). upstream, downstream : inflow side and outflow side
     distances from the disc centre, in d [1]. viscous_number : ν Δt/Δx² [1]. advection_rate : how the advection
     rate is taken from the QSI sweeps (:class:`~mics_core.parameters.AdvectionRate`). wall_shear : wall-shear model
-    of the constrained coupling (:class:`~mics_core.rigid_constraint.WallShearModel`). diameter [m],
-    particle_density [kg/m³] (for the weight that fixes the terminal state), fluid : the benchmark's values.
+    of the constrained coupling (:class:`~mics_core.rigid_constraint.WallShearModel`). sub_grid_time_scale : τ [s] of
+    the constrained coupling (:attr:`~mics_core.rigid_constraint.CouplingSettings.sub_grid_time_scale`; None: τ = Δt).
+    diameter [m], particle_density [kg/m³] (for the weight that fixes the terminal state), fluid : the benchmark's
+    values.
     """
 
     cells_per_diameter: int = 8
@@ -165,6 +167,7 @@ class ChannelFrameCase:
     viscous_number: float = 1.0 / 12.0
     advection_rate: AdvectionRate = AdvectionRate.SEMI_LAGRANGIAN
     wall_shear: WallShearModel = CouplingSettings().wall_shear
+    sub_grid_time_scale: float | None = None
     diameter: float = 0.0025
     particle_density: float = 1250.0
     fluid: FluidProperties = field(default_factory=lambda: BENCHMARK_FLUID)
@@ -189,7 +192,8 @@ def channel_frame_scene(case: ChannelFrameCase) -> Scene:
                               advection_rate=case.advection_rate)
     disc = Disc((case.width * d / 2, case.upstream * d), d, case.particle_density, Motion.FIXED)
     return Scene(grid, boundaries, case.fluid, settings, (disc,), initial_flow=UniformFlow((0.0, speed)),
-                 coupling=CouplingSettings(wall_shear=case.wall_shear), name=f"settling frame, {n} cells per d, Re {case.reynolds:g}")
+                 coupling=CouplingSettings(wall_shear=case.wall_shear, sub_grid_time_scale=case.sub_grid_time_scale),
+                 name=f"settling frame, {n} cells per d, Re {case.reynolds:g}")
 
 
 def frame_drag_coefficient(case: ChannelFrameCase) -> tuple[float, float]:

@@ -1,0 +1,138 @@
+"""The constrained coupling's sub-grid time scale τ (docs/method.md §8b) against Δt and under grid refinement.
+
+    python validation/sub_grid_time_scale.py [--cells 8 12 16] [--paper-case]
+
+* **Held disc in Stokes flow** — the channel frame of ``mics_core.cases.settling_frames`` at Re = 0.1 (the disc held
+  midway between two walls moving at U, d/H = 1/8, 2 s), F/(μ U) against Faxén's closed form, on each grid at
+  ν Δt/Δx² = κ = 1/12, 1/24, 1/48 with the default τ = Δt and with τ fixed at Δx²/(12 ν) (the κ = 1/12 step), for
+  the continuous wall shear (the default) and, at 8 cells per d, the cell one. The 16-cell grid runs κ = 1/12 and 1/24
+  with τ = Δt only (6 min for 1/24 on one core); larger sets with ``--cells``/``--full``.
+* **The paper's case** (``--paper-case``; constrained coupling, 8 cells per d, Δt = 2e-4 s) with τ = Δt, τ = 10 Δt
+  and τ = Δx²/(12 ν): the events in √(d/g) and γ_max.
+
+Each finished run is cached as JSON in ``validation/results_sub_grid_time_scale/`` (delete to recompute); the tables go
+to ``docs/validation/sub_grid_time_scale.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+from mics_core.cases.incipient_motion import IncipientMotionCase, run as run_incipient
+from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
+from mics_core.formulas import viscous_time
+from mics_core.rigid_constraint import CouplingSettings, WallShearModel
+
+import json_cache  # validation/json_cache.py: the script's own directory is on sys.path
+
+HERE = Path(__file__).parent
+RESULTS = HERE / "results_sub_grid_time_scale"
+REPORT = HERE.parent / "docs" / "validation" / "sub_grid_time_scale.md"
+VISCOUS_NUMBERS = (1.0 / 12.0, 1.0 / 24.0, 1.0 / 48.0)
+FIXED_TAU_NUMBER = 1.0 / 12.0
+"""τ ν/Δx² of the fixed sub-grid time scale: the κ = 1/12 step of each grid."""
+
+
+def _cached(name: str, compute) -> dict:
+    def timed() -> dict:
+        start = time.perf_counter()
+        row = compute()
+        row["wall_time"] = time.perf_counter() - start
+        print(name, row, flush=True)
+        return row
+    return json_cache.cached(RESULTS / f"{name}.json", timed)
+
+
+def stokes_error(cells: int, viscous_number: float, fixed_tau: bool, wall_shear: WallShearModel) -> dict:
+    """F/(μ U)/Faxén − 1 of the held frame disc at Re = 0.1 after 2 s, and the change of C_d over the last 10 %."""
+    name = (f"stokes_{wall_shear.value}_c{cells}_k{round(1.0 / viscous_number)}_"
+            f"{'tau_fixed' if fixed_tau else 'tau_dt'}")
+
+    def compute():
+        spacing = ChannelFrameCase().diameter / cells
+        tau = viscous_time(FIXED_TAU_NUMBER, spacing, ChannelFrameCase().fluid.kinematic_viscosity) if fixed_tau else None
+        case = ChannelFrameCase(cells_per_diameter=cells, reynolds=0.1, duration=2.0, viscous_number=viscous_number,
+                                wall_shear=wall_shear, sub_grid_time_scale=tau)
+        drag, drift = frame_drag_coefficient(case)
+        error = drag * case.reynolds / 2.0 / faxen_drag(1.0 / case.width) - 1.0
+        return {"cells": cells, "viscous_number": viscous_number, "fixed_tau": fixed_tau,
+                "wall_shear": wall_shear.value, "error": float(error), "drift": float(drift / drag)}
+    return _cached(name, compute)
+
+
+def paper_case(label: str, tau_steps: float | None) -> dict:
+    """The paper's case at 8 cells per d with τ = ``tau_steps`` Δt (None: Δx²/(12 ν))."""
+    def compute():
+        base = IncipientMotionCase()
+        spacing = base.particle_diameter / base.cells_per_diameter
+        tau = (spacing ** 2 / (12.0 * base.kinematic_viscosity) if tau_steps is None
+               else (None if tau_steps == 1 else tau_steps * base.time_step))
+        result = run_incipient(dataclasses.replace(base, coupling=CouplingSettings(sub_grid_time_scale=tau)))
+        return {"tau": tau if tau is not None else base.time_step, "events": result.events_normalised,
+                "gamma_max": float(result.statistics["gamma_max"])}
+    return _cached(f"paper_case_{label}", compute)
+
+
+def _stokes_table(rows: dict, wall_shear: WallShearModel, cells_list) -> list[str]:
+    lines = [f"Wall shear `{wall_shear.value}`: F/(μ U) against Faxén's {faxen_drag(1.0 / 8):.4f}, minus 1, in %.", "",
+             "| cells per d | κ = 1/12 | 1/24, τ = Δt | 1/48, τ = Δt | 1/24, τ = Δx²/(12 ν) | 1/48, τ = Δx²/(12 ν) |",
+             "|---|---|---|---|---|---|"]
+    for cells in cells_list:
+        cols = []
+        for kappa, fixed in ((1 / 12, False), (1 / 24, False), (1 / 48, False), (1 / 24, True), (1 / 48, True)):
+            row = rows.get((wall_shear, cells, kappa, fixed))
+            cols.append("–" if row is None else f"{100 * row['error']:+.3f}")
+        if any(c != "–" for c in cols):
+            lines.append(f"| {cells} | " + " | ".join(cols) + " |")
+    return lines + [""]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cells", type=int, nargs="+", default=[8, 12])
+    parser.add_argument("--refined", type=int, nargs="*", default=[16],
+                        help="grids run at κ = 1/12 and 1/24 with τ = Δt only (default 16)")
+    parser.add_argument("--paper-case", action="store_true", help="also the paper's case with three τ")
+    args = parser.parse_args()
+    rows = {}
+    plan = []
+    for cells in args.cells:
+        for kappa in VISCOUS_NUMBERS:
+            plan.append((WallShearModel.CONTINUOUS, cells, kappa, False))
+            if kappa != VISCOUS_NUMBERS[0]:
+                plan.append((WallShearModel.CONTINUOUS, cells, kappa, True))
+    for cells in args.refined:
+        plan += [(WallShearModel.CONTINUOUS, cells, 1 / 12, False), (WallShearModel.CONTINUOUS, cells, 1 / 24, False)]
+    for kappa in VISCOUS_NUMBERS:
+        plan.append((WallShearModel.CELL, 8, kappa, False))
+        if kappa != VISCOUS_NUMBERS[0]:
+            plan.append((WallShearModel.CELL, 8, kappa, True))
+    for wall_shear, cells, kappa, fixed in plan:
+        rows[(wall_shear, cells, kappa, fixed)] = stokes_error(cells, kappa, fixed, wall_shear)
+    all_cells = sorted(set(args.cells) | set(args.refined))
+    lines = ["# The sub-grid time scale τ: held-disc Stokes drag and the paper's onset",
+             "", "Generated by `python validation/sub_grid_time_scale.py"
+             + (" --paper-case" if args.paper_case else "") + "` (docs/validation.md §7.2a).", "",
+             "## Held disc in Stokes flow (channel frame, Re = 0.1, d/H = 1/8, 2 s)", ""]
+    lines += _stokes_table(rows, WallShearModel.CONTINUOUS, all_cells)
+    lines += _stokes_table(rows, WallShearModel.CELL, [8])
+    lines += ["At κ = 1/12 the two τ are the same scheme (τ = Δt = Δx²/(12 ν)). Largest change of C_d over the last 10 % "
+              f"of a run: {max(abs(r['drift']) for r in rows.values()):.1e} of C_d.", ""]
+    if args.paper_case:
+        lines += ["## The paper's case (constrained coupling, 8 cells per d, Δt = 2e-4 s)", "",
+                  "| τ [s] | t_D | t_D* | t_C1 | t_C2 [√(d/g)] | γ_max |", "|---|---|---|---|---|---|"]
+        for label, steps in (("tau_dt", 1), ("tau_10dt", 10), ("tau_grid", None)):
+            row = paper_case(label, steps)
+            e = row["events"]
+            lines.append(f"| {row['tau']:.4g} | {e['t_D']:.4f} | {e['t_D_star']:.4f} | {e['t_C1']:.4f} | "
+                         f"{e['t_C2']:.4f} | {row['gamma_max']:.4f} |")
+        lines.append("")
+    REPORT.write_text("\n".join(lines))
+    print(f"wrote {REPORT}")
+
+
+if __name__ == "__main__":
+    main()
