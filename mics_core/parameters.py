@@ -122,10 +122,11 @@ class PressureSettings:
     solver_tolerance : float
         ε_φ: relative residual ‖r‖₂/‖b‖₂ asked of the first Bi-CGSTAB solve.
     tightening : float
-        0 < α ≤ 1: the k-th solve is asked for α^k ε_φ (α = 1: every solve for ε_φ).
+        0 < α ≤ 1: the paper's sequence, α^k ε_φ for the k-th solve (α = 1: every solve for ε_φ).
     target_fraction : float
-        0 ≤ θ ≤ 1: the k-th solve is asked for min(α^k ε_φ, θ D₀/max|D^k|), enough to bring the divergence to θ D₀ in
-        one solve (default 0.25); 0: the sequence α^k ε_φ alone (the paper's C-HSMAC as first implemented).
+        0 ≤ q ≤ 1: the k-th solve is asked for min(α^k ε_φ, q D₀/max|D^k|), meant to take the divergence to about
+        q D₀ in one solve (default 0.25; a heuristic, C-HSMAC solves again when it falls short); 0: the sequence
+        α^k ε_φ alone (the paper's C-HSMAC as first implemented).
     max_outer_iterations : int
         C-HSMAC iterations before the step fails.
     max_inner_iterations : int

@@ -18,7 +18,8 @@ Equations (face f along axis a between cells L = f−1 and R = f, spacing h_a):
   every face term entering the centre as the mean of its two face values (§4.2).
 * Divergence: D_ij = (û_{i+½} − û_{i−½})/Δx + (v̂_{j+½} − v̂_{j−½})/Δy.
 * C-HSMAC (eqs. 9–11): for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve
-  ∇·(β∇φ) = D^k/Δt by Bi-CGSTAB to the relative residual α^k ε_φ; p ← p + φ;
+  ∇·(β∇φ) = D^k/Δt by Bi-CGSTAB to the relative residual ε_k = min(α^k ε_φ, q D₀/max|D^k|) (q the target fraction,
+  :func:`~mics_core.kernels.pressure_kernels.solve_tolerance`); p ← p + φ;
   û ← û − Δt β_f δφ/δx|_f.
 
 Boundary faces: periodic ends are one face holding one value; walls and inlets fix the normal
@@ -424,13 +425,13 @@ def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.n
     """C-HSMAC as :func:`project`, each solve by Bi-CGSTAB on the current operator preconditioned by the LDLᵀ factors
     of a recent one (:class:`RecycledFactorization`) instead of the multigrid V-cycle.
 
-    Same criteria as :func:`project` (max|div û| < D₀; each solve to α^k ε_φ of the *current* operator ∇·(β∇φ)), so
+    Same criteria as :func:`project` (max|div û| < D₀; each solve to ε_k of the *current* operator ∇·(β∇φ)), so
     the result is the current operator's solution to the same tolerance; the factors only set the iteration count.
     The operator is factored afresh when the factorization is ``stale``: none yet, a new operator whose diagonal moved
     by more than ``refactor_change`` from the factored one, or a solve with the factors of an earlier operator that
     needed more than ``refactor_iterations`` Bi-CGSTAB iterations. With such older factors C-HSMAC does one solve at a
     time, each stopped after ``refactor_iterations`` + 1 iterations; if that was not enough the operator is factored and
-    C-HSMAC continues from where it stopped (with the next tolerance α^k ε_φ). The result does not depend on where a
+    C-HSMAC continues from where it stopped (with the next tolerance ε_k). The result does not depend on where a
     solve stopped beyond D₀: û = û⁰ − Δt β∇(Σφ) with max|div û| < D₀ either way.
 
     Parameters
@@ -474,10 +475,11 @@ def project_recycled(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.n
         inner_budget = max_inner if f.current else min(max_inner, f.refactor_iterations + 1)
         outer, inner, max_divergence, most = pk.chsmac_factored(
             face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
-            float(settings.divergence_tolerance), float(settings.solver_tolerance * settings.tightening ** outer_total),
-            float(settings.tightening), float(settings.target_fraction), budget, inner_budget, h.singular, h.slot_kind, h.neighbour,
-            h.weight, h.boundary_weight, h.diagonal, d.gauge, *d.factors, f.factor_work, s.work, s.rhs, ws.phi,
-            ws.divergence, bool(refresh_coefficients))
+            float(settings.divergence_tolerance),
+            float(settings.solver_tolerance * settings.tightening ** outer_total), float(settings.tightening),
+            float(settings.target_fraction), budget, inner_budget, h.singular, h.slot_kind, h.neighbour, h.weight,
+            h.boundary_weight, h.diagonal, d.gauge, *d.factors, f.factor_work, s.work, s.rhs, ws.phi, ws.divergence,
+            bool(refresh_coefficients))
         refresh_coefficients = False
         outer_total += int(outer)
         inner_total += int(inner)

@@ -131,9 +131,9 @@ class MobilePressureSolve(Enum):
         factorisation of a recent one (:class:`~mics_core.pressure.RecycledFactorization`,
         :func:`~mics_core.pressure.project_recycled`), refactored when the operator's diagonal moved by more than
         ``CouplingSettings.refactor_change`` or a solve needs more than ``refactor_iterations`` iterations. Same
-        criteria (max|div û| < D₀, each solve to α^k ε_φ), so the answer is the current operator's to the same
-        tolerance. Measured (docs/validation.md §7.8): a grain resting on its contacts needs no refactorisation and
-        its steps are ≈ 15 % faster (1 instead of ≈ 5.5 Bi-CGSTAB iterations per solve); in the paper's forcing, where
+        criteria (max|div û| < D₀, each solve to ε_k, docs/method.md §4.3), so the answer is the current operator's
+        to the same tolerance. Measured (docs/validation.md §7.8, before the solve target): a grain resting on its
+        contacts needs no refactorisation and its steps are ≈ 15 % faster (1 instead of ≈ 5.5 Bi-CGSTAB iterations per solve); in the paper's forcing, where
         the grain rolls out of its pocket after ≈ 450 steps and the operator has to be refactored almost every step,
         it is not faster than ITERATIVE (within the noise, up to 5 % slower), so it is not the default.
     """

@@ -100,8 +100,8 @@ class PressureSpec(BaseModel):
 
     divergence_tolerance: Number = Field(_CORE_PRESSURE.divergence_tolerance, gt=0, description="D₀ [1/s]: C-HSMAC stops when max|div û| < D₀ in every cell.")
     solver_tolerance: Number = Field(_CORE_PRESSURE.solver_tolerance, gt=0, lt=1, description="ε_φ [1]: relative residual asked of the first Bi-CGSTAB solve.")
-    tightening: Number = Field(_CORE_PRESSURE.tightening, gt=0, lt=1, description="α [1] < 1: the k-th solve is asked for α^k ε_φ.")
-    target_fraction: Number = Field(_CORE_PRESSURE.target_fraction, ge=0, le=1, json_schema_extra=added_field(0.0), description="θ [1] in [0, 1]: the k-th solve is asked for min(α^k ε_φ, θ D₀/max|D^k|), enough to bring the divergence to θ D₀ in one solve instead of solving again (docs/method.md §4.3). Default 0.25; 0: the sequence α^k ε_φ alone, the solver as it was before this option (cases run then keep their ids).")
+    tightening: Number = Field(_CORE_PRESSURE.tightening, gt=0, lt=1, description="α [1] < 1: the paper's sequence, α^k ε_φ for the k-th solve (see target_fraction).")
+    target_fraction: Number = Field(_CORE_PRESSURE.target_fraction, ge=0, le=1, json_schema_extra=added_field(0.0), description="q [1] in [0, 1]: the k-th solve is asked for min(α^k ε_φ, q D₀/max|D^k|), meant to take the divergence to about q D₀ in one solve instead of solving again (docs/method.md §4.3). Default 0.25; 0: the sequence α^k ε_φ alone, the solver as it was before this option (cases run then keep their ids). The settling_disc type has no pressure section and its id does not hold q; its Re_max moved by 1.6e-7 of itself.")
     max_outer_iterations: Integer = Field(_CORE_PRESSURE.max_outer_iterations, ge=1, description="C-HSMAC iterations before the step fails [1].")
     max_inner_iterations: Integer = Field(_CORE_PRESSURE.max_inner_iterations, ge=1, description="Bi-CGSTAB iterations per solve [1].")
     preconditioner: Preconditioner = Field(_CORE_PRESSURE.preconditioner, description="Bi-CGSTAB preconditioner: 'none', 'jacobi' or 'multigrid' [choice].")

@@ -13,6 +13,8 @@ name: escape_asperities
 description: Release time of a held-then-released grain at r = 0.3, with touching discs and with asperities of 0.025 d and 0.05 d.
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
   pressure_drop_ratio: 0.3      # r = ΔP/(ρ_s g d) [1]

@@ -9,6 +9,8 @@ name: held_moment_release
 description: Released grains just below and above the held-moment threshold, W = 150 √(d/g).
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
   forcing:

@@ -10,6 +10,8 @@ study_type: threshold_search
 description: Horizon-free critical Shields number against the dimensionless grain size.
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # [s]
   courant_number: 0.02          # [1]
   forcing:

@@ -9,6 +9,8 @@ study_type: threshold_search
 description: Held-moment θ_c at 24 cells per diameter.
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # Δt = min(C Δx/√(ΔP/ρ_f), κ Δx²/ν) [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
   cells_per_diameter: 24        # d/Δx [1]

@@ -10,6 +10,8 @@ study_type: threshold_search
 description: θ_c of the hold_release protocol at 6, 8, 12 and 16 cells per diameter.
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
   forcing:

@@ -7,6 +7,8 @@ name: threshold_ramp
 description: θ at onset under a ramped pressure drop, against the ramp rate.
 case:
   wall_shear: cell              # the model of this study's tables in docs/validation.md, run before the default became continuous
+  pressure:
+    target_fraction: 0          # the pressure solve of this study's tables, run before each solve was asked for 0.25 D₀
   time_step: null               # [s]
   kinematic_viscosity: 1.0e-3   # ν [m²/s]
   pressure_drop_ratio: 0.3      # the ramp's cap r_max [1]

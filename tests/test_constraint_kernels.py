@@ -50,13 +50,30 @@ def test_continuous_predictor_parts_are_the_numpy_expressions_bit_for_bit():
     np.testing.assert_array_equal(increment, (1.0 - fraction) * dt * (advection + expected_force / rho_f))
 
 
+def _arcs(position, radius, h, nx, ny, periodic):
+    """The midpoint-rule arcs of :func:`~mics_core.kernels.particle_kernels.boundary_length`, in NumPy: per arc its
+    cell (i, j), length and outward normal, kept where the cell lies in the grid (wrapped on periodic axes)."""
+    rows = []
+    for (x, y), r in zip(position, radius):
+        n = 4 * math.ceil(8.0 * 2.0 * math.pi * r / h / 4.0)
+        angle = 2.0 * math.pi * (np.arange(n) + 0.5) / n
+        i = np.floor((x + r * np.cos(angle)) / h).astype(int)
+        j = np.floor((y + r * np.sin(angle)) / h).astype(int)
+        if periodic:
+            i, j = i % nx, j % ny
+        keep = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        rows.append((i[keep], j[keep], np.full(keep.sum(), 2.0 * math.pi * r / n), np.cos(angle[keep]),
+                     np.sin(angle[keep])))
+    return rows
+
+
 @pytest.mark.parametrize("periodic", [False, True])
 def test_boundary_length_and_facing_in_one_pass(periodic):
-    """The length per cell is :func:`boundary_length`'s bit for bit; the facing lengths split each arc by the signs of
-    its normal, so per cell facing[+x] + facing[−x] = Σ arc |n_x| and the four add up, over the grid, to the
-    circumference's projections 2 · 2R = 4R on each axis (a disc wholly inside)."""
+    """The length per cell is :func:`boundary_length`'s bit for bit; the facing lengths are, per cell, Σ arc · max(n_x, 0)
+    (+x), Σ arc · max(−n_x, 0) (−x), and likewise in y, against a NumPy sum over the same arcs. One disc crosses the
+    low x and y edges: wrapped on a periodic grid, cut on a walled one."""
     nx, ny, h = 24, 20, 1.0e-3
-    position = np.array([[0.0101, 0.0093], [0.0031, 0.0150]])
+    position = np.array([[0.0101, 0.0093], [0.0015, 0.0012]])
     radius = np.array([4.1e-3, 2.6e-3])
     length = np.full((nx, ny), np.nan)
     facing = np.full((4, nx, ny), np.nan)
@@ -64,15 +81,18 @@ def test_boundary_length_and_facing_in_one_pass(periodic):
     reference = np.full((nx, ny), np.nan)
     pk.boundary_length(position, radius, 0.0, 0.0, h, h, nx, ny, periodic, periodic, 8.0, reference)
     np.testing.assert_array_equal(length, reference)
-    assert np.all(facing >= 0.0)
-    assert np.all(facing[0] + facing[1] + facing[2] + facing[3] >= length - 1e-15)  # |n_x| + |n_y| ≥ 1
-    assert np.all(np.hypot(facing[0] + facing[1], facing[2] + facing[3]) <= length * (1 + 1e-12) + 1e-18)
-    for k, r in enumerate(radius):  # each disc alone, wholly inside: its projections on x and y are 4R
-        one = np.empty((4, nx, ny))
-        pk.boundary_length_and_facing(position[k:k + 1], radius[k:k + 1], 0.0, 0.0, h, h, nx, ny, periodic, periodic,
-                                      8.0, np.empty((nx, ny)), one)
-        n = 4 * math.ceil(8.0 * 2.0 * math.pi * r / h / 4.0)
-        midpoint_rule = 2.0 * math.pi * r / n * np.abs(np.cos(2.0 * math.pi * (np.arange(n) + 0.5) / n)).sum()
-        assert one[0].sum() + one[1].sum() == pytest.approx(midpoint_rule, rel=1e-12)
-        assert one[0].sum() == pytest.approx(one[1].sum(), rel=1e-12)  # mirror-symmetric samples
-        assert midpoint_rule == pytest.approx(4.0 * r, rel=1e-3)
+    expected = np.zeros((4, nx, ny))
+    expected_length = np.zeros((nx, ny))
+    for i, j, arc, nxc, nyc in _arcs(position, radius, h, nx, ny, periodic):
+        np.add.at(expected_length, (i, j), arc)
+        for q, part in enumerate((np.maximum(nxc, 0), np.maximum(-nxc, 0), np.maximum(nyc, 0), np.maximum(-nyc, 0))):
+            np.add.at(expected[q], (i, j), arc * part)
+    np.testing.assert_allclose(length, expected_length, rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(facing, expected, rtol=1e-12, atol=1e-18)
+    whole = 2.0 * math.pi * radius.sum()
+    if not periodic:  # the cut disc loses the arcs outside the grid
+        assert length.sum() < 0.99 * whole
+    else:  # every arc counted: the x and y projections of each circumference are 4R to the midpoint rule
+        assert length.sum() == pytest.approx(whole, rel=1e-12)
+        assert facing[0].sum() + facing[1].sum() == pytest.approx(4.0 * radius.sum(), rel=1e-3)
+        assert facing[2].sum() + facing[3].sum() == pytest.approx(4.0 * radius.sum(), rel=1e-3)

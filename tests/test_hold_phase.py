@@ -152,12 +152,15 @@ def test_direct_held_pressure_solve_agrees_with_the_iterative_one_to_its_toleran
 
     Why these tolerances: ITERATIVE stops when max|div û| < D₀ = 1e-6 1/s; relative to the flow's divergence scale
     max|u|/Δx ≈ 0.3 m/s / 1.25 mm = 240 1/s that is ≈ 4e-9 per step, so over 100 steps the two solutions may drift
-    apart by up to ≈ 4e-7 of the flow. Measured, with each solve asked for 0.25 D₀ (``PressureSettings.target_fraction``,
-    the default): 2.6e-7 of the force, 5.1e-7 of the velocity, 2.3e-6 of the pressure range (with the paper's
-    sequence α^k ε_φ alone, whose second solve ends near 0.01 D₀: 1.3e-8, 3e-8, 1.5e-7). The pressure's relative
-    difference is ≈ 5 times the velocity's under either; the bounds asserted are 1e-6 for force and velocity and 5e-6
-    for the pressure. That the difference *is* the iterative solver's error is checked directly: DIRECT is at least
-    ten times closer to I' than ITERATIVE is, in every compared quantity.
+    apart by an amount of order 4e-7 of the flow (an order of magnitude: how the per-step errors add up is not
+    derived). Measured, with each solve asked for about 0.25 D₀ (``PressureSettings.target_fraction``, the default):
+    2.6e-7 of the force, 5.1e-7 of the velocity, 2.3e-6 of the pressure range and 2.7e-7 of eq. (15)'s force; with the
+    paper's sequence α^k ε_φ alone, whose second solve ends near 0.01 D₀, 1.3e-8, 3e-8 and 1.5e-7 (force, velocity,
+    pressure). The pressure's relative difference is ≈ 5 times the velocity's under either. The bounds asserted, 1e-6
+    for force, velocity and eq. (15) and 5e-6 for the pressure, are two to four times the measured values: a regression
+    bound at the estimate's order, not a derived one. That the difference *is* the iterative solver's error is checked
+    directly: DIRECT is at least ten times closer to I' than ITERATIVE is, in every compared quantity (measured 540–2300
+    times).
     """
     runs = {"direct": _held_run(True, HeldPressureSolve.DIRECT), "iterative": _held_run(True),
             "tight": _held_run(True, HeldPressureSolve.ITERATIVE, divergence_tolerance=1e-9)}

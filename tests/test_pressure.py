@@ -188,10 +188,11 @@ def test_project_leaves_divergence_below_tolerance(bc, preconditioner):
 
 @pytest.mark.parametrize("bc", ALL, ids=IDS)
 def test_solve_target_meets_the_divergence_tolerance_in_one_solve(bc):
-    """PressureSettings.target_fraction θ (docs/method.md §4.3): asked for min(α^k ε_φ, θ D₀/max|D^k|), one solve
-    takes a random divergence (max|D⁰| ≈ 1e8 D₀) below D₀ where the paper's sequence α^k ε_φ alone needs at least
-    two (ε_φ = 1e-3 leaves ≈ 1e5 D₀); both end below D₀, and their faces differ by a gradient field whose divergence
-    is below 2 D₀, i.e. by less than ≈ 2 D₀ L (L the domain's larger side)."""
+    """PressureSettings.target_fraction q (docs/method.md §4.3): asked for min(α^k ε_φ, q D₀/max|D^k|), one solve
+    takes a random divergence (max|D⁰| ≈ 1.5e8 D₀) below D₀ where the paper's sequence α^k ε_φ alone needs three
+    (ε_φ = 1e-3 leaves ≈ 1e5 D₀); both end below D₀, and their faces differ by a gradient field whose divergence
+    is below 2 D₀, i.e. by less than ≈ 2 D₀ L (L the domain's larger side, 1.2e-7 m/s here; measured 4e-11 to 3.3e-10
+    m/s over the five boundary sets)."""
     grid, rho = grid_and_density((24, 20), seed=1)
     beta = P.face_coefficients(rho, grid, bc)
     faces, reports = {}, {}
@@ -209,10 +210,12 @@ def test_solve_target_meets_the_divergence_tolerance_in_one_solve(bc):
 
 
 def test_solve_tolerance_rule():
-    """ε_k = min(α^k ε_φ, θ D₀/max|D^k|); θ = 0 or D₀ = 0 (iterate to the outer limit): the sequence alone."""
-    from mics_core.kernels.pressure_kernels import solve_tolerance
+    """ε_k = min(α^k ε_φ, max(q D₀/max|D^k|, 1e-13)); q = 0 or D₀ = 0 (iterate to the outer limit): the sequence
+    alone."""
+    from mics_core.kernels.pressure_kernels import SOLVE_TOLERANCE_FLOOR, solve_tolerance
 
-    assert solve_tolerance(1e-3, 0.25, 1e-6, 1e-2) == pytest.approx(2.5e-5)  # a large divergence: θ D₀/max|D|
+    assert solve_tolerance(1e-3, 0.25, 1e-6, 1e-2) == pytest.approx(2.5e-5)  # a large divergence: q D₀/max|D|
+    assert solve_tolerance(1e-3, 0.25, 1e-12, 1e3) == SOLVE_TOLERANCE_FLOOR == 1e-13  # never below the floor
     assert solve_tolerance(1e-3, 0.25, 1e-6, 1e-5) == 1e-3  # small: the sequence is already enough
     assert solve_tolerance(1e-3, 0.0, 1e-6, 1e-2) == 1e-3
     assert solve_tolerance(1e-3, 0.25, 0.0, 1e-2) == 1e-3

@@ -95,6 +95,23 @@ def test_recycled_projection_with_stale_factors_solves_the_current_operator(name
     np.testing.assert_allclose(grid.interior(pressure), p_tight, rtol=0.0, atol=1e-8 * np.ptp(p_tight))
 
 
+@pytest.mark.parametrize("name", ["channel", "inlet-outflow"])
+def test_recycled_projection_takes_the_solve_target(name):
+    """PressureSettings.target_fraction reaches the factored C-HSMAC (docs/method.md §4.3): with the stale factors above,
+    the paper's sequence α^k ε_φ alone (q = 0) needs more than one solve, the target q = 0.25 one; both meet D₀."""
+    grid, boundaries, beta, _, _, faces = _projection_problem(name)
+    outer = {}
+    for q in (0.0, 0.25):
+        recycled = RecycledFactorization(PressureWorkspace(grid, boundaries), refactor_iterations=1000,
+                                         refactor_change=np.inf)
+        assert recycled.refactor(_perturbed(beta, grid, 1, 0.8, 1.2))
+        settings = PressureSettings(target_fraction=q)
+        report = project_recycled(faces.copy(), grid.new_scalar(), beta, grid, boundaries, 1e-3, settings, recycled)
+        assert report.converged and report.max_divergence < settings.divergence_tolerance
+        outer[q] = report.outer_iterations
+    assert outer[0.0] > 1 and outer[0.25] == 1, outer
+
+
 def test_refactor_triggers():
     grid, boundaries, beta, _, _, faces = _projection_problem("channel")
     settings = PressureSettings()

@@ -113,7 +113,7 @@ def test_held_disc_stokes_drag_converges_in_the_time_step_with_a_fixed_sub_grid_
     from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
 
     base = ChannelFrameCase(cells_per_diameter=8, reynolds=0.1, duration=2.0)
-    tau = formulas.viscous_time(1.0 / 12.0, base.diameter / 8, base.fluid.kinematic_viscosity)
+    tau = formulas.viscous_time(1.0 / 12.0, base.diameter / base.cells_per_diameter, base.fluid.kinematic_viscosity)
     drags = [frame_drag_coefficient(dataclasses.replace(base, viscous_number=kappa, sub_grid_time_scale=tau))[0]
              for kappa in (1.0 / 12.0, 1.0 / 24.0, 1.0 / 48.0)]
     errors = [d * base.reynolds / 2.0 / faxen_drag(1.0 / base.width) - 1.0 for d in drags]

@@ -1,12 +1,12 @@
 """The constrained coupling's sub-grid time scale τ (docs/method.md §8b) against Δt and under grid refinement.
 
-    python validation/sub_grid_time_scale.py [--cells 8 12 16] [--paper-case]
+    python validation/sub_grid_time_scale.py [--cells 8 12] [--refined 16] [--paper-case]
 
 * **Held disc in Stokes flow** — the channel frame of ``mics_core.cases.settling_frames`` at Re = 0.1 (the disc held
   midway between two walls moving at U, d/H = 1/8, 2 s), F/(μ U) against Faxén's closed form, on each grid at
   ν Δt/Δx² = κ = 1/12, 1/24, 1/48 with the default τ = Δt and with τ fixed at Δx²/(12 ν) (the κ = 1/12 step), for
-  the continuous wall shear (the default) and, at 8 cells per d, the cell one. The 16-cell grid runs κ = 1/12 and 1/24
-  with τ = Δt only (6 min for 1/24 on one core); larger sets with ``--cells``/``--full``.
+  the continuous wall shear (the default) and, at 8 cells per d, the cell one (``--cells``). The ``--refined`` grids
+  (default 16) run κ = 1/12 and 1/24 with τ = Δt only (7.4 min for 1/24 at 16 cells per d on one core).
 * **The paper's case** (``--paper-case``; constrained coupling, 8 cells per d, Δt = 2e-4 s) with τ = Δt, τ = 10 Δt
   and τ = Δx²/(12 ν): the events in √(d/g) and γ_max.
 
@@ -68,7 +68,7 @@ def paper_case(label: str, tau_steps: float | None) -> dict:
     def compute():
         base = IncipientMotionCase()
         spacing = base.particle_diameter / base.cells_per_diameter
-        tau = (spacing ** 2 / (12.0 * base.kinematic_viscosity) if tau_steps is None
+        tau = (viscous_time(FIXED_TAU_NUMBER, spacing, base.kinematic_viscosity) if tau_steps is None
                else (None if tau_steps == 1 else tau_steps * base.time_step))
         result = run_incipient(dataclasses.replace(base, coupling=CouplingSettings(sub_grid_time_scale=tau)))
         return {"tau": tau if tau is not None else base.time_step, "events": result.events_normalised,
@@ -77,7 +77,8 @@ def paper_case(label: str, tau_steps: float | None) -> dict:
 
 
 def _stokes_table(rows: dict, wall_shear: WallShearModel, cells_list) -> list[str]:
-    lines = [f"Wall shear `{wall_shear.value}`: F/(μ U) against Faxén's {faxen_drag(1.0 / 8):.4f}, minus 1, in %.", "",
+    blockage = 1.0 / ChannelFrameCase().width
+    lines = [f"Wall shear `{wall_shear.value}`: F/(μ U) against Faxén's {faxen_drag(blockage):.4f}, minus 1, in %.", "",
              "| cells per d | κ = 1/12 | 1/24, τ = Δt | 1/48, τ = Δt | 1/24, τ = Δx²/(12 ν) | 1/48, τ = Δx²/(12 ν) |",
              "|---|---|---|---|---|---|"]
     for cells in cells_list:

@@ -1,10 +1,12 @@
-"""Numba kernels of the constrained coupling's held-particle step (docs/method.md §8b; driver
-:mod:`mics_core.rigid_constraint`, which documents the equations).
+"""Numba kernels of the constrained coupling's steps (docs/method.md §8b; driver :mod:`mics_core.rigid_constraint`,
+which documents the equations).
 
-When every particle is fixed the body velocity is known (zero) and the geometry does not change, so the step
-reduces to the predictor on the fluid part, one projection and the force integral. These kernels fuse the
-element-wise array expressions of the general step into single passes; each evaluates its expression in the
-same order as the general step's numpy code, so the results agree bit for bit (no fast-math, no reassociation).
+The held-particle step: when every particle is fixed the body velocity is known (zero) and the geometry does not
+change, so the step reduces to the predictor on the fluid part, one projection and the force integral. The general
+(mobile) step: its U-independent predictor parts, the trial predictor, the face shifts, the centre and geometry
+updates, the face fluid fraction and the continuous wall shear. Each kernel fuses element-wise array expressions into
+single passes that evaluate them in the order the NumPy statements they replaced did (and, for the held step, the
+general step does), so the results agree bit for bit (no fast-math, no reassociation).
 
 Layouts: padded centre arrays with ``g`` ghost layers (interior (i, j) at ``[.., g + i, g + j]``), unpadded
 (2, nx, ny) centre fields, face arrays (2, nx + 1, ny + 1) (:mod:`mics_core.grid`). SI units.

@@ -258,20 +258,28 @@ def max_abs(a):
     return m
 
 
+SOLVE_TOLERANCE_FLOOR = 1.0e-13
+"""Smallest relative residual the solve target asks for [1] (:func:`solve_tolerance`)."""
+
+
 @njit(cache=True)
 def solve_tolerance(sequence_tolerance, target_fraction, divergence_tolerance, max_divergence):
     """Relative residual ε_k asked of the k-th C-HSMAC solve (docs/method.md §4.3):
 
-        ε_k = min(α^k ε_φ, θ D₀ / max|D^k|)
+        ε_k = min(α^k ε_φ, max(q D₀ / max|D^k|, ε_min)),   ε_min = ``SOLVE_TOLERANCE_FLOOR``
 
-    ``sequence_tolerance`` α^k ε_φ (the paper's sequence), ``target_fraction`` θ [1] (0: the sequence alone),
-    ``divergence_tolerance`` D₀ and ``max_divergence`` max|D^k| [1/s]. The second term asks one solve to bring the
-    divergence to θ D₀, below the stopping criterion D₀ (the residual is a 2-norm, the criterion a maximum, hence the
-    margin θ < 1), instead of stopping it at α^k ε_φ of a right-hand side that is already small and solving again.
+    ``sequence_tolerance`` α^k ε_φ (the paper's sequence), ``target_fraction`` q [1] (0: the sequence alone),
+    ``divergence_tolerance`` D₀ and ``max_divergence`` max|D^k| [1/s]. The second term asks one solve to take the
+    divergence from max|D^k| to about q D₀, below the stopping criterion D₀, instead of stopping it at α^k ε_φ of a
+    right-hand side that is already small and solving again. It is a heuristic, not a bound: the residual is a 2-norm
+    relative to ‖D^k‖₂, the criterion a maximum, so one solve guarantees only max|D| ≤ q D₀ ‖D^k‖₂/max|D^k|; it works
+    because the remaining divergence is spread over the cells (measured: a median 0.15–0.2 D₀ at q = 0.25), and when it
+    does not, C-HSMAC solves again. The floor keeps a target below what double precision can reach from being asked.
     With D₀ = 0 (iterate to the outer limit) the sequence alone applies.
     """
     if target_fraction > 0.0 and divergence_tolerance > 0.0 and max_divergence > 0.0:
-        return min(sequence_tolerance, target_fraction * divergence_tolerance / max_divergence)
+        return min(sequence_tolerance,
+                   max(target_fraction * divergence_tolerance / max_divergence, SOLVE_TOLERANCE_FLOOR))
     return sequence_tolerance
 
 
@@ -286,7 +294,7 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
     coefficients already in the hierarchy arrays — valid only when they were built from this same ``beta``.
 
     for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
-    Bi-CGSTAB to the relative tolerance ε_k = min(α^k ε_φ, θ D₀/max|D^k|) (:func:`solve_tolerance`; θ =
+    Bi-CGSTAB to the relative tolerance ε_k = min(α^k ε_φ, q D₀/max|D^k|) (:func:`solve_tolerance`; q =
     ``target_fraction``, 0: α^k ε_φ alone); p ← p + φ; û ← û − Δt β_f δφ/δx|_f.
     Singular operator (no outflow): zero-mean right-hand side, zero-mean φ. Ghosts of p refilled.
 
@@ -333,8 +341,8 @@ def chsmac_factored(face_velocity, pressure, beta, g, nx, ny, spacing, codes, ti
     the current operator ∇·(β∇φ), right-preconditioned by the LDLᵀ factors of a nearby operator (docs/method.md §4.3).
 
     The C-HSMAC iteration and its criteria are those of :func:`chsmac` — D^k = div û^k, stop when max|D^k| < D₀,
-    each solve to the relative residual ε_k (:func:`solve_tolerance`) of the *current* operator, p ← p + φ, û ← û − Δt β_f δφ/δx|_f —;
-    only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from ``beta`` first (the coarse
+    each solve to the relative residual ε_k (:func:`solve_tolerance`) of the *current* operator, p ← p + φ,
+    û ← û − Δt β_f δφ/δx|_f —; only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from ``beta`` first (the coarse
     levels are not used and not touched).
 
     Returns
