@@ -92,7 +92,7 @@ def test_held_frame_stokes_drag_converges_to_faxen(wall_shear, request):
     −2.15 / −0.94 / −0.51 %, order 2.05 / 2.14 (these 2 s runs differ from them by ≈ 0.03 %). Continuous wall shear
     (the default): −0.22 / +0.25 / +0.43 %, and +0.56 % at 24 cells per d: within 0.6 % at every resolution, but
     moving away from Faxén's value towards a limit +0.66 % above it (increments +0.47 / +0.18 / +0.13 %, second
-    order); the limit is set by the sub-grid time scale's constant τ ν/Δx² (≈ +0.9 % at 1/24; docs/validation.md §7.0,
+    order); the limit appears set by the sub-grid time scale's constant τ ν/Δx² (≈ +0.9 % at 1/24; docs/validation.md §7.0,
     §7.2a): strict xfail with the measured numbers."""
     import math
 
