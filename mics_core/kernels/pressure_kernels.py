@@ -342,8 +342,8 @@ def chsmac_factored(face_velocity, pressure, beta, g, nx, ny, spacing, codes, ti
 
     The C-HSMAC iteration and its criteria are those of :func:`chsmac` — D^k = div û^k, stop when max|D^k| < D₀,
     each solve to the relative residual ε_k (:func:`solve_tolerance`) of the *current* operator, p ← p + φ,
-    û ← û − Δt β_f δφ/δx|_f —; only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from ``beta`` first (the coarse
-    levels are not used and not touched).
+    û ← û − Δt β_f δφ/δx|_f —; only the preconditioner differs. ``refresh``: rebuild the finest-level stencil from
+    ``beta`` first (the coarse levels are not used and not touched).
 
     Returns
     -------
