@@ -787,8 +787,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     # wall shear on the fluid part of partially covered cells (module docstring, step 1)
     continuous = None
     if coupling.wall_shear is WallShearModel.CONTINUOUS:
-        _ckernels.continuous_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction,
-                                             rho_f, dt, g, nx, ny, u_n, fluid_increment, viscous_force)
+        # the cell model's fused parts with no cell wall shear (χ = 0): uⁿ, ∇·τ and (1 − α) Δt (A + ∇·τ/ρ_f)
+        _ckernels.mobile_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction,
+                                         ws.zeros_cells, ws.zeros_cells, ws.rigid, rho_f, dt, g, nx, ny, u_n,
+                                         fluid_increment, viscous_force, friction_density)
         continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
                                          coupling.wall_friction, sub_grid_time(coupling, dt))
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)

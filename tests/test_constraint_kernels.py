@@ -31,8 +31,10 @@ def test_face_fluid_fraction_is_one_minus_the_mean_of_the_two_cells(periodic_x, 
     np.testing.assert_array_equal(out, expected)
 
 
-def test_continuous_predictor_parts_are_the_numpy_expressions_bit_for_bit():
-    """uⁿ = u, ∇·τ = V ρ, Δu = (1 − α) Δt (A + ∇·τ/ρ_f), in the same order of operations as the NumPy statement."""
+def test_predictor_parts_without_cell_wall_shear_are_the_numpy_expressions_bit_for_bit():
+    """The continuous wall shear's U-independent predictor (mobile_predictor_parts with χ = 0, the cell model's wall
+    shear off): uⁿ = u, ∇·τ = V ρ, Δu = (1 − α) Δt (A + ∇·τ/ρ_f), in the same order of operations as the NumPy
+    statement it replaced; no friction density."""
     rng = np.random.default_rng(5)
     g, nx, ny = 3, 6, 4
     velocity = rng.standard_normal((2, nx + 2 * g, ny + 2 * g))
@@ -40,14 +42,17 @@ def test_continuous_predictor_parts_are_the_numpy_expressions_bit_for_bit():
     advection, viscous = rng.standard_normal((2, 2, nx, ny))
     fraction = rng.random((nx, ny))
     rho_f, dt = 1000.0, 2.0e-4
-    u_n, increment, viscous_force = (np.full((2, nx, ny), np.nan) for _ in range(3))
-    ck.continuous_predictor_parts(velocity, advection, viscous, density, fraction, rho_f, dt, g, nx, ny, u_n,
-                                  increment, viscous_force)
+    u_n, increment, viscous_force, friction_density = (np.full((2, nx, ny), np.nan) for _ in range(4))
+    zeros = np.zeros((nx, ny))
+    ck.mobile_predictor_parts(velocity, advection, viscous, density, fraction, zeros, zeros,
+                              rng.standard_normal(velocity.shape), rho_f, dt, g, nx, ny, u_n, increment, viscous_force,
+                              friction_density)
     interior = (slice(None), slice(g, g + nx), slice(g, g + ny))
     np.testing.assert_array_equal(u_n, velocity[interior])
     expected_force = viscous * density[g:g + nx, g:g + ny]
     np.testing.assert_array_equal(viscous_force, expected_force)
     np.testing.assert_array_equal(increment, (1.0 - fraction) * dt * (advection + expected_force / rho_f))
+    np.testing.assert_array_equal(friction_density, 0.0)
 
 
 def _arcs(position, radius, h, nx, ny, periodic):

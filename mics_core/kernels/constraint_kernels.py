@@ -287,25 +287,6 @@ def mobile_predictor_parts(velocity, advection, viscous, density, fraction, fric
 
 
 @njit(cache=True)
-def continuous_predictor_parts(velocity, advection, viscous, density, fraction, rho_f, dt, g, nx, ny, u_n,
-                               fluid_increment, viscous_force):
-    """:func:`mobile_predictor_parts` for the continuous wall-shear model, before its wall shear is added:
-
-        uⁿ_c = u_c,   ∇·τ = V ρ_c,   Δu = (1 − α_c) Δt (A + ∇·τ/ρ_f)
-
-    per component and interior cell; writes ``u_n``, ``fluid_increment`` [m/s] and ``viscous_force`` [N/m³], all
-    (2, nx, ny). The wall shear's Δu (:func:`wall_shear_increment`) is added to ``fluid_increment`` by the caller.
-    """
-    for a in range(2):
-        for i in range(nx):
-            for j in range(ny):
-                u_n[a, i, j] = velocity[a, g + i, g + j]
-                vf, increment = _fluid_increment(a, i, j, fraction[i, j], advection, viscous, density, rho_f, dt, g)
-                viscous_force[a, i, j] = vf
-                fluid_increment[a, i, j] = increment
-
-
-@njit(cache=True)
 def face_fluid_fraction(fraction, periodic_x, periodic_y, out):
     """1 − α_f on every face, α_f = ½(α_L + α_R) of the two cells the face separates (the rigid-motion face rule),
     into ``out`` (2, nx + 1, ny + 1) [1]. Boundary faces of a non-periodic axis get 1 (their normal velocity belongs
