@@ -67,12 +67,12 @@ def test_free_disc_reaches_the_terminal_reynolds_number_of_its_held_frame(held_f
 def _frame_stokes_error(cells: int, wall_shear: WallShearModel | None = None) -> float:
     """F/(μ U) of the held frame disc at Re = 0.1 against Faxén's closed form, minus 1 [1]; ``wall_shear`` None: the
     core's default."""
-    from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
+    from mics_core.cases.settling_frames import ChannelFrameCase, faxen_error, frame_drag_coefficient
 
     case = ChannelFrameCase(cells_per_diameter=cells, reynolds=0.1, duration=2.0,
                             **({} if wall_shear is None else {"wall_shear": wall_shear}))
     drag, _ = frame_drag_coefficient(case)
-    return drag * case.reynolds / 2.0 / faxen_drag(1.0 / case.width) - 1.0
+    return faxen_error(case, drag)
 
 
 def test_held_frame_has_the_stokes_drag_of_a_cylinder_between_walls():

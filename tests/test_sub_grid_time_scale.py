@@ -110,13 +110,13 @@ def test_held_disc_stokes_drag_converges_in_the_time_step_with_a_fixed_sub_grid_
     Measured with the continuous wall shear (the default): −0.224 / −0.217 / −0.244 % from Faxén; with τ = Δt it has no
     Δt → 0 limit in sight: −0.224 / +0.308 / +0.769 % (the cell wall shear: −2.12 / −1.34 / −0.64 %, τ fixed
     −2.121 / −2.119 / −2.119 %). `python validation/sub_grid_time_scale.py`, docs/validation.md §7.2a."""
-    from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
+    from mics_core.cases.settling_frames import ChannelFrameCase, faxen_error, frame_drag_coefficient
 
     base = ChannelFrameCase(cells_per_diameter=8, reynolds=0.1, duration=2.0)
     tau = formulas.viscous_time(1.0 / 12.0, base.diameter / base.cells_per_diameter, base.fluid.kinematic_viscosity)
-    drags = [frame_drag_coefficient(dataclasses.replace(base, viscous_number=kappa, sub_grid_time_scale=tau))[0]
+    cases = [dataclasses.replace(base, viscous_number=kappa, sub_grid_time_scale=tau)
              for kappa in (1.0 / 12.0, 1.0 / 24.0, 1.0 / 48.0)]
-    errors = [d * base.reynolds / 2.0 / faxen_drag(1.0 / base.width) - 1.0 for d in drags]
+    errors = [faxen_error(case, frame_drag_coefficient(case)[0]) for case in cases]
     assert max(errors) - min(errors) < 1e-3, errors
 
 

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from mics_core.cases.incipient_motion import IncipientMotionCase, run as run_incipient
-from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, frame_drag_coefficient
+from mics_core.cases.settling_frames import ChannelFrameCase, faxen_drag, faxen_error, frame_drag_coefficient
 from mics_core.formulas import viscous_time
 from mics_core.rigid_constraint import CouplingSettings, WallShearModel
 
@@ -57,7 +57,7 @@ def stokes_error(cells: int, viscous_number: float, fixed_tau: bool, wall_shear:
         case = ChannelFrameCase(cells_per_diameter=cells, reynolds=0.1, duration=2.0, viscous_number=viscous_number,
                                 wall_shear=wall_shear, sub_grid_time_scale=tau)
         drag, drift = frame_drag_coefficient(case)
-        error = drag * case.reynolds / 2.0 / faxen_drag(1.0 / case.width) - 1.0
+        error = faxen_error(case, drag)
         return {"cells": cells, "viscous_number": viscous_number, "fixed_tau": fixed_tau,
                 "wall_shear": wall_shear.value, "error": float(error), "drift": float(drift / drag)}
     return _cached(name, compute)

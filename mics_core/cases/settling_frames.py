@@ -209,6 +209,12 @@ def frame_drag_coefficient(case: ChannelFrameCase) -> tuple[float, float]:
     return float(history[-1]), float(history[-1] - history[int(0.9 * steps)])
 
 
+def faxen_error(case: ChannelFrameCase, drag_coefficient: float) -> float:
+    """The held disc's F/(μ U) = C_d Re/2 against Faxén's closed form for the frame's blockage 1/width, minus 1 [1]
+    (``drag_coefficient`` C_d from :func:`frame_drag_coefficient`; meaningful as Re → 0)."""
+    return drag_coefficient * case.reynolds / 2.0 / faxen_drag(1.0 / case.width) - 1.0
+
+
 def faxen_drag(blockage: float) -> float:
     """F/(μ U) [1]: the Stokes drag per unit span of a cylinder translating at U midway between two parallel walls,
     fluid and walls at rest (in the cylinder's frame: :class:`ChannelFrameCase` as Re → 0).
