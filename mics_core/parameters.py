@@ -68,6 +68,13 @@ with the Richardson rate, Ψ = U² Δt/ν ≤ 1.88 / 1.95 / 1.97 / 1.99 at ν Δ
 transverse wave; ``validation/richardson_stability.py``)."""
 
 
+class FluidPressureSolve(Enum):
+    """How the fluid step (:func:`mics_core.step.step`) solves its pressure equation (docs/method.md §4.3)."""
+
+    ITERATIVE = "iterative"  # default: C-HSMAC with Bi-CGSTAB, as the paper (no solve when max|D| < D₀ already)
+    DIRECT = "direct"  # an exact sparse-LU solve on every step, then the D₀ check (C-HSMAC continues if unmet)
+
+
 class Preconditioner(Enum):
     """Preconditioner of the Bi-CGSTAB pressure solve (docs/method.md §4.3)."""
 
@@ -173,6 +180,14 @@ class SolverSettings:
     gravity_placement : GravityPlacement
     advection_splitting : AdvectionSplitting
     advection_rate : AdvectionRate
+    fluid_pressure_solve : FluidPressureSolve
+        The fluid step's pressure solve (:func:`mics_core.step.step`; the coupled steps have their own).
+        ``ITERATIVE`` (default): C-HSMAC with Bi-CGSTAB, which skips the solve when the predicted faces already meet
+        D₀, so a steady state is a fixed point of the step only to within D₀. ``DIRECT``: one exact solve by a sparse
+        LU on every step (:func:`mics_core.pressure.project_direct`), factored at the first step and again whenever
+        the face coefficients β change; a steady state is then a fixed point to round-off. Meant for flows whose
+        density does not change (no particles, or particles that do not move); with moving particles it refactors
+        every step (≈ 5 ms at 48 × 40 cells).
     advective_viscous_limit : float
         Largest allowed Ψ = max|u|² Δt/ν_f [1] with ``AdvectionRate.RICHARDSON`` (ignored otherwise), checked before
         the first step and after every step; exceeding it stops the run. The default :data:`ADVECTIVE_VISCOUS_LIMIT`
@@ -190,6 +205,7 @@ class SolverSettings:
     advection_splitting: AdvectionSplitting = AdvectionSplitting.SYMMETRIC
     advection_rate: AdvectionRate = AdvectionRate.SEMI_LAGRANGIAN
     advective_viscous_limit: float = ADVECTIVE_VISCOUS_LIMIT
+    fluid_pressure_solve: FluidPressureSolve = FluidPressureSolve.ITERATIVE
 
     def __post_init__(self) -> None:
         require_positive(self, "time_step", "s")

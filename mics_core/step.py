@@ -11,7 +11,8 @@ In order:
 2. **Face velocities (eq. 4)**: ghosts of u* filled, û* = face interpolation of u*, then
    û⁰ = û* + Δt [a_p(pⁿ) + a_F], with a_p = −β δp/δx + β G (pressure and mean drop) and
    a_F = (1 − ρ_f β) g only when ``GravityPlacement.GRID`` (docs/method.md §2).
-3. **C-HSMAC (eqs. 9–11)**: :func:`mics_core.pressure.project` → p^{n+1}, divergence-free û^{n+1}.
+3. **C-HSMAC (eqs. 9–11)**: :func:`mics_core.pressure.project` → p^{n+1}, divergence-free û^{n+1}
+   (``FluidPressureSolve.DIRECT``: :func:`mics_core.pressure.project_direct`, an exact first solve on every step).
 4. **PG (eq. 12)**: u^{n+1} = u* + Δt [ā_p(p^{n+1}) + ā_F], ā the mean of the two faces of each
    cell (docs/method.md §4.2) — every face term that changed û enters the centres the same way, so a resting
    stratified fluid stays at rest.
@@ -36,7 +37,9 @@ from .boundary import BoundaryConditions
 from .ghosts import GhostPlans
 from .grid import GHOST, Grid
 from .kernels.fluid_kernels import add_face_terms, corrector, courant_and_finite, predictor
-from .parameters import AdvectionRate, AdvectionSplitting, FluidProperties, GravityPlacement, SolverSettings
+from .linear.direct import DirectPoissonSolver
+from .parameters import (AdvectionRate, AdvectionSplitting, FluidPressureSolve, FluidProperties, GravityPlacement,
+                         SolverSettings)
 from .state import FlowState
 from .viscous import FaceViscosity, face_viscosity, viscous_rate
 
@@ -121,6 +124,7 @@ class FluidWorkspace:
 
         self._pressure_ws = None
         self._pressure_key = None
+        self._direct = None  # (key, β it factored, own workspace, DirectPoissonSolver) of FluidPressureSolve.DIRECT
 
     def update(self, boundaries: BoundaryConditions) -> None:
         """Use ``boundaries`` from now on (ghost plans rebuilt only if they changed)."""
@@ -135,6 +139,20 @@ class FluidWorkspace:
             self._pressure_ws = _pressure.workspace_for(self.grid, self.boundaries, preconditioner)
             self._pressure_key = preconditioner
         return self._pressure_ws
+
+    def direct_solver(self, beta: np.ndarray, preconditioner) -> tuple["_pressure.PressureWorkspace",
+                                                                         DirectPoissonSolver]:
+        """A pressure workspace whose coefficients are those of ``beta`` [m³/kg] and the LU of that operator, for
+        ``FluidPressureSolve.DIRECT``. Both are this method's own (a coupled step writing its β̃ into the shared
+        workspace cannot change them) and are rebuilt only when ``beta``, the boundary kinds or ``preconditioner``
+        differ from those factored: one array comparison per step otherwise."""
+        key = (self.boundaries.kinds, preconditioner)
+        cached = self._direct
+        if cached is None or cached[0] != key or not np.array_equal(cached[1], beta):
+            pws = _pressure.PressureWorkspace(self.grid, self.boundaries, preconditioner)  # not the shared cache's
+            pws.solver.set_coefficients(beta)
+            cached = self._direct = (key, beta.copy(), pws, DirectPoissonSolver(pws.solver.hierarchy, self.grid.cells))
+        return cached[2], cached[3]
 
 
 def rates(state: FlowState, grid: Grid, settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:
@@ -243,8 +261,13 @@ def step(state: FlowState, grid: Grid, boundaries: BoundaryConditions, fluid: Fl
     ws.update(boundaries)
     dt = settings.time_step
     predict(state, grid, boundaries, fluid, settings, ws)  # steps 1–2
-    pr = _pressure.project(state.face_velocity, state.pressure, ws.beta, grid, boundaries, dt, settings.pressure,
-                           ws.pressure_workspace(settings.pressure.preconditioner))  # step 3
+    if settings.fluid_pressure_solve is FluidPressureSolve.DIRECT:  # step 3
+        pws, direct = ws.direct_solver(ws.beta, settings.pressure.preconditioner)
+        pr = _pressure.project_direct(state.face_velocity, state.pressure, ws.beta, grid, boundaries, dt,
+                                      settings.pressure, pws, direct)
+    else:
+        pr = _pressure.project(state.face_velocity, state.pressure, ws.beta, grid, boundaries, dt, settings.pressure,
+                               ws.pressure_workspace(settings.pressure.preconditioner))
     correct(state, grid, boundaries, settings, ws)  # step 4
     # ---- HOOK: docs/method.md §3 steps 5–8 (particles) go here -------------------------------------------
     # 5. eq. (15) forces from ws.advection, ws.viscous, ws.pressure_acceleration (same terms as 1, 4)

@@ -17,7 +17,8 @@ from mics_core.cases.channel import inlet_channel, periodic_channel, poiseuille_
 from mics_core.cases.taylor_green import taylor_green
 from mics_core.diagnostics_fluid import error_norms, max_divergence, viscous_number
 from mics_core.grid import Grid
-from mics_core.parameters import AdvectionSplitting, FluidProperties, GravityPlacement, PressureSettings, SolverSettings
+from mics_core.parameters import (AdvectionSplitting, FluidPressureSolve, FluidProperties, GravityPlacement,
+                                  PressureSettings, SolverSettings)
 from mics_core.simulation import (CourantLimitExceeded, NonFiniteState, PressureNotConverged, Simulation,
                                   SimulationDiverged, ViscousLimitExceeded)
 from mics_core.state import FlowState
@@ -327,3 +328,62 @@ def test_steady_cavity_is_a_fixed_point_of_the_symmetric_splitting(splitting):
     else:
         assert np.abs(one - before).max() > 1e-3
         assert np.abs(two - before).max() < 1e-8
+
+
+def _one_step_changes(case, settings, steps: int, samples: int) -> np.ndarray:
+    """max_c |u^{n+1} − uⁿ| [m/s] over ``samples`` consecutive steps after ``steps`` steps of ``case``."""
+    sim = Simulation(case.grid, case.boundaries, case.state, case.fluid, settings)
+    sim.run(steps=steps)
+    changes = []
+    for _ in range(samples):
+        before = case.grid.interior(sim.state.velocity).copy()
+        sim.run(steps=1)
+        changes.append(np.abs(case.grid.interior(sim.state.velocity) - before).max())
+    return np.array(changes)
+
+
+@pytest.mark.parametrize("divergence_tolerance", [None, 1e-6], ids=["case D0", "default D0"])
+def test_steady_cavity_is_a_fixed_point_with_the_direct_fluid_solve(divergence_tolerance):
+    """The same cavity at its own D₀ (1e-8 U/Δx) and at PressureSettings' default (1e-6 1/s = 6e-8 U/Δx here):
+    C-HSMAC skips the solve whenever the predicted faces already meet D₀, so the steady state moves by ~D₀ from step
+    to step (measured 2.8e-8 / 1.5e-7 U, median of 40 steps); ``FluidPressureSolve.DIRECT`` solves exactly on every
+    step and the change is round-off (measured 3e-16 U)."""
+    pressure = None if divergence_tolerance is None else PressureSettings(divergence_tolerance=divergence_tolerance)
+    iterative = cavity(16, reynolds=50.0, pressure=pressure)
+    skipping = _one_step_changes(iterative, iterative.settings, 1500, 40)
+    direct = cavity(16, reynolds=50.0, pressure=pressure)
+    exact = _one_step_changes(direct, dataclasses.replace(direct.settings,
+                                                          fluid_pressure_solve=FluidPressureSolve.DIRECT), 1500, 40)
+    assert np.median(skipping) > 1e-8  # the iterative solve's residue, which the direct solve removes
+    assert exact.max() < 1e-12
+
+
+def test_direct_fluid_solve_refactors_when_the_density_changes():
+    """``FluidPressureSolve.DIRECT`` reuses its LU while β is unchanged and refactors when it changes: after the
+    density of a block of cells is raised 2.5-fold, the step's exact solve still meets D₀ on its own (one solve, no
+    Bi-CGSTAB iteration), which stale factors of the uniform operator would not; and it matches the iterative C-HSMAC
+    of the same step to the iterative solver's tolerance."""
+    from mics_core.step import FluidWorkspace, step
+
+    case = cavity(16, reynolds=50.0)
+    g = case.grid
+    settings = dataclasses.replace(case.settings, fluid_pressure_solve=FluidPressureSolve.DIRECT)
+    state = case.state
+    ws = FluidWorkspace(g, case.boundaries)
+    for _ in range(20):
+        step(state, g, case.boundaries, case.fluid, settings, ws)
+    uniform = ws._direct[3]
+    heavy = g.interior(state.density)
+    heavy[4:9, 5:11] *= 2.5
+    twin = state.copy()
+    first = step(state, g, case.boundaries, case.fluid, settings, ws)
+    assert (first.outer_iterations, first.inner_iterations) == (1, 0) and first.pressure_converged
+    factored = ws._direct[3]
+    assert factored is not uniform
+    second = step(state, g, case.boundaries, case.fluid, settings, ws)  # same β: the same factors
+    assert ws._direct[3] is factored and (second.outer_iterations, second.inner_iterations) == (1, 0)
+    tight = dataclasses.replace(case.settings, pressure=PressureSettings(divergence_tolerance=1e-12 * 16,
+                                                                         solver_tolerance=1e-10))
+    step(twin, g, case.boundaries, case.fluid, tight, FluidWorkspace(g, case.boundaries))
+    step(twin, g, case.boundaries, case.fluid, tight, FluidWorkspace(g, case.boundaries))
+    np.testing.assert_allclose(g.interior(state.velocity), g.interior(twin.velocity), rtol=0, atol=1e-9)
