@@ -144,10 +144,11 @@ def flatten_config(config: Mapping, prefix: str = "") -> dict:
     return flat
 
 
-def _git_revision() -> str:
+def _git(*arguments: str) -> str | None:
+    """stdout of ``git arguments`` run in the package's directory, stripped; None if git fails or is missing."""
     try:
         result = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
+            ["git", *arguments],
             cwd=Path(__file__).resolve().parent,
             capture_output=True,
             text=True,
@@ -155,9 +156,22 @@ def _git_revision() -> str:
             check=False,
         )
     except (OSError, subprocess.SubprocessError):
+        return None
+    return result.stdout.strip() if result.returncode == 0 else None
+
+
+def _git_revision() -> str:
+    revision = _git("rev-parse", "HEAD")
+    return revision if revision else "unknown"
+
+
+def _git_tree() -> str:
+    """"clean" when the tracked files are those of the revision, "modified" when some differ (the numbers then come
+    from code no revision holds), "unknown" outside a git checkout."""
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    if status is None:
         return "unknown"
-    revision = result.stdout.strip()
-    return revision if result.returncode == 0 and revision else "unknown"
+    return "modified" if status else "clean"
 
 
 def _version(package: str) -> str:
@@ -168,12 +182,14 @@ def _version(package: str) -> str:
 
 
 def provenance() -> dict[str, str]:
-    """Code and environment of this run: versions, git revision, host, UTC time (all strings)."""
+    """Code and environment of this run: versions, git revision and whether the tracked files differ from it
+    (``git_tree``), host, UTC time (all strings)."""
     from . import __version__
 
     return {
         "mics_version": __version__,
         "git_revision": _git_revision(),
+        "git_tree": _git_tree(),
         "python_version": platform.python_version(),
         "numpy_version": np.__version__,
         "numba_version": _version("numba"),

@@ -72,7 +72,7 @@ def test_round_trip(tmp_path, grid):
     assert run.config == io.case_to_dict(case)
     assert run.config["gravity_placement"] == "particle_equation"
     assert run.config["contact"]["contact_end"] == case.contact.contact_end.value  # enums stored by value
-    for key in ("mics_version", "git_revision", "numpy_version", "numba_version", "h5py_version", "python_version", "host", "utc_time"):
+    for key in ("mics_version", "git_revision", "git_tree", "numpy_version", "numba_version", "h5py_version", "python_version", "host", "utc_time"):
         assert run.provenance[key]
 
     snaps = run.snapshots

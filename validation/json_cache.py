@@ -1,5 +1,9 @@
 """The validation scripts' cache of finished runs: one JSON file per run, read back instead of recomputed.
 
+Each document that is a JSON object gets a ``provenance`` entry when it is written (:func:`mics_core.io.provenance`:
+versions, git revision and whether the tracked files differed from it, host, UTC time, command), so a cached number
+can be traced to the code that computed it; files written before this was so have none.
+
 A file is written whole or not at all (a temporary file in the same directory, then ``os.replace``), so a script
 killed mid-write leaves either the previous state or the finished file, never a torn one that the next run would fail
 to read. Delete a file to recompute its run.
@@ -12,13 +16,17 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from mics_core.io import provenance
 from mics_study.files import atomic_write_bytes
 
 
 def write(path: Path, document: Any, indent: int | None = 1) -> None:
     """Write ``document`` as JSON to ``path`` atomically (its directory is created if missing), with the study
     service's writer (:func:`mics_study.files.atomic_write_bytes`: fsynced, the permissions of the umask). NaN stays
-    NaN, as ``json.dumps`` writes it."""
+    NaN, as ``json.dumps`` writes it. A dict ``document`` without a ``provenance`` key gets one (in place), the code
+    and environment writing it (:func:`mics_core.io.provenance`)."""
+    if isinstance(document, dict) and "provenance" not in document:
+        document["provenance"] = provenance()
     atomic_write_bytes(Path(path), json.dumps(document, indent=indent).encode("utf-8"))
 
 
@@ -44,6 +52,6 @@ def cached_timed(path: Path, compute: Callable[[], dict], indent: int | None = 1
         start = time.perf_counter()
         row = compute()
         row["wall_time"] = time.perf_counter() - start
-        print(Path(path).stem, {k: v for k, v in row.items() if not isinstance(v, list)}, flush=True)
+        print(Path(path).stem, {k: v for k, v in row.items() if not isinstance(v, (list, dict))}, flush=True)
         return row
     return cached(path, timed, indent, current)
