@@ -73,8 +73,9 @@ def stokes_error(cells: int, viscous_number: float, fixed_tau: bool, wall_shear:
     """F/(μ U)/Faxén − 1 of the held frame disc at Re = 0.1 over 2 s: its mean over the trailing window
     (``error_window_mean``; :func:`~mics_core.cases.settling_frames.trailing_window`, the last 10 % of the steps
     rounded down to a multiple of RING_PERIOD = 4, whole periods of the drag's ring), the last step's value
-    (``error_last_step``); over the window, the change across it of the straight line fitted to C_d
-    (``window_trend``: the window's mean lags the end of the run by about half of it), the ring's standard deviation
+    (``error_last_step``); over the window, the slope of the straight line fitted to C_d times the window's N steps
+    (``window_trend``, the line's change over N steps — across the window's N − 1 intervals it is (N − 1)/N of that —:
+    the window's mean lags the end of the run by about half of it), the ring's standard deviation
     about that line (``ring_std``) and C_d's plain standard deviation (``window_std``, ring and trend), all fractions
     of the mean C_d; and the change of C_d over the last 10 % as a fraction of the last C_d (``drift``), all [1],
     from one run;
