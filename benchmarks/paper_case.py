@@ -1,7 +1,8 @@
 """Wall time of the paper's incipient-motion case per coupling scheme (goal: ≤ 2 s for 2000 forcing steps).
 
 Run: ``python benchmarks/paper_case.py [--cells-per-diameter 8] [--steps 2000] [--mobile-pressure-solve iterative|recycled_lu]
-[--sub-grid-time-scale TAU] [--resting-steps N] [--phases] [--profile]`` (``CouplingSettings.mobile_pressure_solve`` of the constrained coupling, default iterative;
+[--sub-grid-time-scale TAU] [--trial-divergence-factor F] [--trial-factor-pairs N] [--resting-steps N] [--phases] [--profile]``
+(``CouplingSettings.mobile_pressure_solve`` of the constrained coupling, default iterative;
 ``CouplingSettings.sub_grid_time_scale`` τ [s], default τ = Δt; numba cache warm: the first
 call of a fresh install compiles; the script warms up before timing). Single process, single thread.
 
@@ -18,7 +19,10 @@ For each coupling (constrained, the default, and the paper's order):
 3. constrained only: with ``--resting-steps N``, N steps of the settled grain resting on its contacts in still water
    (the pressure operator then does not change, which is where RECYCLED_LU pays); with ``--phases``, the constrained
    step's per-phase split (:class:`mics_core.rigid_constraint.PhaseTimer`, one more run with the timer on; "outside"
-   is the run loop's time outside the constrained step).
+   is the run loop's time outside the constrained step); with ``--trial-factor-pairs N``, N interleaved pairs of the
+   forcing steps with the body-velocity iteration's first projection to D₀ (``trial_divergence_factor`` 1) and to the
+   chosen factor (``--trial-divergence-factor``, default the coupling's, 100): per-step medians and the median of the
+   paired ratios (docs/method.md §8b step 4).
 
 Ratios constrained / paper are printed at the end.
 """
@@ -103,6 +107,28 @@ def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False,
     return result
 
 
+def _compare_trial_factor(case: IncipientMotionCase, steps: int, coupling: CouplingSettings, pairs: int) -> None:
+    """Print per-step medians of ``pairs`` interleaved runs (the order alternates) with every projection to D₀ and
+    with ``coupling``'s trial factor, and the median of the paired ratios."""
+    exact = dataclasses.replace(coupling, trial_divergence_factor=1.0)
+    times = {"exact": [], "trial": []}
+    inner = {}
+    for pair in range(pairs):
+        for name in (("exact", "trial") if pair % 2 == 0 else ("trial", "exact")):
+            m = forcing_steps(case, steps, coupling=exact if name == "exact" else coupling)
+            times[name].append(m["per_step"])
+            inner[name] = m["inner"]
+    ratio = sorted(t / e for t, e in zip(times["trial"], times["exact"]))
+    median = ratio[len(ratio) // 2] if len(ratio) % 2 else 0.5 * (ratio[len(ratio) // 2 - 1] + ratio[len(ratio) // 2])
+    for name, factor in (("exact", 1.0), ("trial", coupling.trial_divergence_factor)):
+        values = sorted(times[name])
+        print(f"[constrained, trial factor {factor:g}] {steps} forcing steps × {pairs}: median "
+              f"{1e3 * values[len(values) // 2]:.3f} ms/step (min {1e3 * values[0]:.3f}, max {1e3 * values[-1]:.3f}); "
+              f"{inner[name]:.2f} inner iterations per step")
+    print(f"[constrained] trial factor {coupling.trial_divergence_factor:g} / 1: median paired ratio {median:.3f} "
+          f"(min {ratio[0]:.3f}, max {ratio[-1]:.3f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells-per-diameter", type=int, default=8)
@@ -116,9 +142,15 @@ def main() -> None:
                         help="also time this many steps of the settled grain resting in still water (constrained)")
     parser.add_argument("--phases", action="store_true",
                         help="also print the constrained step's per-phase split (PhaseTimer; separate run)")
+    parser.add_argument("--trial-divergence-factor", type=float, default=CouplingSettings().trial_divergence_factor,
+                        help="the body-velocity iteration's first projection stops at this × D₀ "
+                             "(CouplingSettings.trial_divergence_factor)")
+    parser.add_argument("--trial-factor-pairs", type=int, default=0,
+                        help="also time this many interleaved pairs of forcing runs: factor 1 against the chosen one")
     args = parser.parse_args()
     coupling = CouplingSettings(mobile_pressure_solve=MobilePressureSolve(args.mobile_pressure_solve),
-                                sub_grid_time_scale=args.sub_grid_time_scale)
+                                sub_grid_time_scale=args.sub_grid_time_scale,
+                                trial_divergence_factor=args.trial_divergence_factor)
     base = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter, forcing_steps=args.steps)
     measured = {}
     for scheme in (CouplingScheme.CONSTRAINED, CouplingScheme.PAPER):
@@ -142,6 +174,8 @@ def main() -> None:
             print(f"[{scheme.value}] {args.resting_steps} resting steps: {r['wall']:.2f} s, {1e3 * r['per_step']:.3f} "
                   f"ms/step; per step {r['solves']:.2f} C-HSMAC solves, {r['outer']:.2f} outer / {r['inner']:.2f} inner "
                   f"iterations, {r['refactorizations']:.2f} refactorisations")
+        if scheme is CouplingScheme.CONSTRAINED and args.trial_factor_pairs > 0:
+            _compare_trial_factor(case, args.steps, coupling, args.trial_factor_pairs)
         if scheme is CouplingScheme.CONSTRAINED and args.phases:
             phases = forcing_steps(case, args.steps, coupling=coupling, phases=True)["phases"]
             print(f"[{scheme.value}] per-phase split, ms per step (timer on): "

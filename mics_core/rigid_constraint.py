@@ -76,7 +76,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -92,8 +92,8 @@ from .kernels import particle_kernels as _pkernels
 from .kernels import pressure_kernels as _prkernels
 from .kernels.fluid_kernels import courant_and_finite
 from .linear.direct import DirectPoissonSolver
-from .parameters import (ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, SolverSettings,
-                         require_positive, require_whole_number)
+from .parameters import (ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, PressureSettings,
+                         SolverSettings, require_positive, require_whole_number)
 from .state import FlowState, ParticleSet
 from .step import FluidWorkspace, StepReport, rates
 
@@ -199,6 +199,11 @@ class CouplingSettings:
         None (the default): τ = Δt, the scheme as it always was, whose steady state depends on Δt through both terms.
         A fixed τ ≥ Δt, e.g. the time step of the largest Δt of a time-step study, makes that steady state
         independent of Δt. It must be positive and not shorter than the time step (one within 1e-9 of Δt is Δt).
+    trial_divergence_factor : the first projection of a step's body-velocity iteration (any particle mobile) stops at
+        max|div û| < this × D₀ instead of D₀ [1] (≥ 1; 1: every projection to D₀, the scheme as before). That
+        projection only gives the force for the first velocity update; the iteration cannot stop on it (it always
+        goes on to a projection to D₀, which starts from the looser one), so the step's flow still meets D₀ and its
+        velocity the tolerances above (an inexact Newton step, docs/method.md §8b).
     """
 
     max_iterations: int = 30
@@ -214,6 +219,7 @@ class CouplingSettings:
     refactor_iterations: int = 2
     refactor_change: float = 2.0
     sub_grid_time_scale: float | None = None
+    trial_divergence_factor: float = 100.0
 
     def __post_init__(self) -> None:
         require_whole_number(self, "max_iterations")
@@ -224,9 +230,22 @@ class CouplingSettings:
         require_positive(self, "refactor_iterations", "1")
         require_positive(self, "refactor_change", "1", allow_infinite=True)  # ∞: never refactor for a change
         tau = self.sub_grid_time_scale
+        if not (isinstance(self.trial_divergence_factor, (int, float)) and math.isfinite(self.trial_divergence_factor)
+                and self.trial_divergence_factor >= 1.0):
+            raise ValueError(f"CouplingSettings.trial_divergence_factor must be a finite number ≥ 1 [1], "
+                             f"got {self.trial_divergence_factor!r}")
         if tau is not None and not (math.isfinite(tau) and tau > 0.0):
             raise ValueError(f"CouplingSettings.sub_grid_time_scale must be a positive time in seconds or None, "
                              f"got {tau!r}")
+
+
+def trial_pressure_settings(pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
+    """The pressure settings of the body-velocity iteration's first projection: ``pressure`` with D₀ multiplied by
+    ``coupling.trial_divergence_factor``; None when that factor is 1 (every projection to D₀) or the iteration may
+    stop after one projection (``max_iterations`` = 1), since a step must end on a projection to D₀."""
+    if coupling.trial_divergence_factor == 1.0 or coupling.max_iterations < 2:
+        return None
+    return replace(pressure, divergence_tolerance=pressure.divergence_tolerance * coupling.trial_divergence_factor)
 
 
 def sub_grid_time(coupling: CouplingSettings, time_step: float) -> float:
@@ -868,15 +887,20 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     contact_report = None
     if timer is not None:
         timer.lap("constraint_setup")
+    trial_pressure = trial_pressure_settings(settings.pressure, coupling)
     while True:
         iterations += 1
+        # the first trial's projection to the looser trial D₀ (CouplingSettings.trial_divergence_factor); a step can
+        # end only on a projection to D₀
+        loose = iterations == 1 and trial_pressure is not None and mobile.any()
+        psettings = trial_pressure if loose else settings.pressure
         # β̃ is the same in every iteration of the step: its operator is built by the first projection only
         if factorization is not None:
             pr = _pressure.project_recycled(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
-                                            settings.pressure, factorization, refresh_coefficients=iterations == 1)
+                                            psettings, factorization, refresh_coefficients=iterations == 1)
         else:
             pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
-                                   settings.pressure, pressure_workspace, refresh_coefficients=iterations == 1)
+                                   psettings, pressure_workspace, refresh_coefficients=iterations == 1)
         if timer is not None:
             timer.lap("pressure")
         outer_total += pr.outer_iterations
@@ -918,6 +942,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         allowed = (coupling.velocity_tolerance * scale + coupling.force_tolerance * force_scale * dt / mass[mobile]
                    + coupling.absolute_velocity_tolerance)
         if np.all(size <= allowed):
+            if loose:  # met on the inexact projection: the same trial again, its projection taken on to D₀
+                if timer is not None:
+                    timer.lap("dem")
+                continue
             converged = True
         if converged or iterations >= coupling.max_iterations:
             particles_result = candidate

@@ -1,0 +1,83 @@
+"""The body-velocity iteration's inexact first projection (``CouplingSettings.trial_divergence_factor``,
+docs/method.md §8b step 4): fewer Bi-CGSTAB iterations, every step still ends on a flow that meets D₀, and the grain
+moves as with every projection to D₀ to within the iteration's own tolerances."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, scene
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.forcing import Forcing
+from mics_core.parameters import PressureSettings
+from mics_core.rigid_constraint import CouplingSettings, trial_pressure_settings
+
+CASE = IncipientMotionCase()
+
+
+def _forced_run(factor: float, steps: int) -> tuple[CoupledSimulation, list]:
+    """The paper's case at 8 cells per d: 400 settling steps, then ``steps`` steps under its ΔP, with the given
+    trial factor throughout; returns the simulation and the forcing steps' reports."""
+    simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(trial_divergence_factor=factor)))
+    simulation.run(steps=400, phase="settling")
+    simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
+    reports = [simulation.advance() for _ in range(steps)]
+    return simulation, reports
+
+
+def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
+    """150 forcing steps (0.94 √(d/g), past the onset C1 = 0.89 √(d/g)): with the default factor 100 every step's
+    last projection meets D₀ and the body-velocity iteration converges; the Bi-CGSTAB iterations fall by a fifth
+    (measured 2208 → 1742; 14.15 → 11.02 per step over 1500 steps in benchmarks/paper_case.py); the grain's velocity
+    and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed (measured 9.7e-7 and 9.5e-7 after 150
+    steps; a regression bound ten times that), well inside the iteration's own velocity tolerance, 1e-3 of the step's
+    velocity change."""
+    exact, exact_reports = _forced_run(1.0, 150)
+    inexact, inexact_reports = _forced_run(CouplingSettings().trial_divergence_factor, 150)
+    tolerance = CASE.pressure.divergence_tolerance
+    for report in inexact_reports:
+        assert report.fluid.pressure_converged and report.fluid.max_divergence < tolerance
+        assert report.constraint.converged and report.constraint.iterations >= 2
+    inner = [sum(r.fluid.inner_iterations for r in reports) for reports in (exact_reports, inexact_reports)]
+    assert inner[1] < 0.9 * inner[0], inner
+    k = ~exact.particles.fixed
+    speed = np.abs(exact.particles.velocity[k]).max()
+    radius = exact.particles.radius[k]
+    assert np.abs(inexact.particles.velocity[k] - exact.particles.velocity[k]).max() < 1e-5 * speed
+    assert np.abs(radius * (inexact.particles.angular_velocity[k] - exact.particles.angular_velocity[k])).max() \
+        < 1e-5 * speed
+
+
+def test_a_step_never_ends_on_the_inexact_projection():
+    """The settled grain resting in still water: its first trial often meets the tolerances already, so with every
+    projection to D₀ many steps take one iteration (the control; measured 22 of 40); with the inexact first
+    projection none may stop there: a trial that meets the tolerances on it is checked again, unchanged, after its
+    projection is taken on to D₀ (measured: 2 iterations on every step, Bi-CGSTAB iterations 285 against 316 over
+    the 40 steps)."""
+    runs = {}
+    for factor in (1.0, 100.0):
+        simulation = CoupledSimulation(scene(CASE).with_changes(
+            coupling=CouplingSettings(trial_divergence_factor=factor)))
+        simulation.run(steps=400, phase="settling")
+        runs[factor] = [simulation.advance() for _ in range(40)]
+    assert sum(r.constraint.iterations == 1 for r in runs[1.0]) >= 10
+    for report in runs[100.0]:
+        assert report.constraint.iterations >= 2 and report.constraint.converged
+        assert report.fluid.max_divergence < CASE.pressure.divergence_tolerance
+
+
+def test_trial_settings_only_when_the_iteration_can_go_on():
+    pressure = PressureSettings(divergence_tolerance=2e-6)
+    assert trial_pressure_settings(pressure, CouplingSettings(trial_divergence_factor=1.0)) is None
+    assert trial_pressure_settings(pressure, CouplingSettings(max_iterations=1)) is None  # would end on the loose one
+    loose = trial_pressure_settings(pressure, CouplingSettings(trial_divergence_factor=50.0))
+    assert loose == dataclasses.replace(pressure, divergence_tolerance=2e-6 * 50.0)
+
+
+@pytest.mark.parametrize("factor", [0.5, 0.0, float("nan"), float("inf"), "100"])
+def test_trial_divergence_factor_is_checked(factor):
+    with pytest.raises(ValueError, match="trial_divergence_factor"):
+        CouplingSettings(trial_divergence_factor=factor)
