@@ -230,8 +230,9 @@ class CouplingSettings:
         require_positive(self, "refactor_iterations", "1")
         require_positive(self, "refactor_change", "1", allow_infinite=True)  # ∞: never refactor for a change
         tau = self.sub_grid_time_scale
-        if not (isinstance(self.trial_divergence_factor, (int, float)) and math.isfinite(self.trial_divergence_factor)
-                and self.trial_divergence_factor >= 1.0):
+        factor = self.trial_divergence_factor
+        if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and math.isfinite(factor)
+                and factor >= 1.0):
             raise ValueError(f"CouplingSettings.trial_divergence_factor must be a finite number ≥ 1 [1], "
                              f"got {self.trial_divergence_factor!r}")
         if tau is not None and not (math.isfinite(tau) and tau > 0.0):

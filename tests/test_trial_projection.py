@@ -77,7 +77,7 @@ def test_trial_settings_only_when_the_iteration_can_go_on():
     assert loose == dataclasses.replace(pressure, divergence_tolerance=2e-6 * 50.0)
 
 
-@pytest.mark.parametrize("factor", [0.5, 0.0, float("nan"), float("inf"), "100"])
+@pytest.mark.parametrize("factor", [0.5, 0.0, float("nan"), float("inf"), "100", True])
 def test_trial_divergence_factor_is_checked(factor):
     with pytest.raises(ValueError, match="trial_divergence_factor"):
         CouplingSettings(trial_divergence_factor=factor)
