@@ -200,10 +200,12 @@ class CouplingSettings:
         A fixed τ ≥ Δt, e.g. the time step of the largest Δt of a time-step study, makes that steady state
         independent of Δt. It must be positive and not shorter than the time step (one within 1e-9 of Δt is Δt).
     trial_divergence_factor : the first projection of a step's body-velocity iteration (any particle mobile) stops at
-        max|div û| < this × D₀ instead of D₀ [1] (≥ 1; 1: every projection to D₀, the scheme as before). That
-        projection only gives the force for the first velocity update; the iteration cannot stop on it (it always
-        goes on to a projection to D₀, which starts from the looser one), so the step's flow still meets D₀ and its
-        velocity the tolerances above (an inexact Newton step, docs/method.md §8b).
+        max|div û| < this × D₀ instead of D₀ [1] (≥ 1; 1: every projection to D₀, the scheme as before), unless the
+        last step's first trial already met the tolerances (a grain at rest: then this one likely does too, and goes
+        to D₀ at once). That projection only gives the force for the first velocity update, and the iteration cannot
+        stop on a flow that does not meet D₀: a trial that meets the tolerances on it is checked again, unchanged,
+        once C-HSMAC has taken that flow on to D₀. So every step still ends on a flow that meets D₀ and a velocity
+        within the tolerances above (an inexact Newton step, docs/method.md §8b).
     """
 
     max_iterations: int = 30
@@ -351,6 +353,9 @@ class ConstraintWorkspace:
         self.body_change = np.zeros((nx, ny))
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
+        # whether the last general step's first trial met the tolerances (then this step's first projection goes to
+        # D₀ at once, CouplingSettings.trial_divergence_factor)
+        self.first_trial_met = False
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
         self.contact_plan: _contacts.ContactPlan | None = None
         # per-step buffers of the general step
@@ -891,9 +896,10 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     trial_pressure = trial_pressure_settings(settings.pressure, coupling)
     while True:
         iterations += 1
-        # the first trial's projection to the looser trial D₀ (CouplingSettings.trial_divergence_factor); a step can
-        # end only on a projection to D₀
-        loose = iterations == 1 and trial_pressure is not None and mobile.any()
+        # the first trial's projection to the looser trial D₀ (CouplingSettings.trial_divergence_factor); a step ends
+        # only on a flow that meets D₀
+        # (not when the last step's first trial met the tolerances)
+        loose = iterations == 1 and trial_pressure is not None and mobile.any() and not ws.first_trial_met
         psettings = trial_pressure if loose else settings.pressure
         # β̃ is the same in every iteration of the step: its operator is built by the first projection only
         if factorization is not None:
@@ -942,8 +948,12 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         force_scale = np.maximum(np.hypot(*body_force[mobile].T), np.hypot(*fluid_force[mobile].T))
         allowed = (coupling.velocity_tolerance * scale + coupling.force_tolerance * force_scale * dt / mass[mobile]
                    + coupling.absolute_velocity_tolerance)
-        if np.all(size <= allowed):
-            if loose:  # met on the inexact projection: the same trial again, its projection taken on to D₀
+        met = bool(np.all(size <= allowed))
+        if iterations == 1:
+            ws.first_trial_met = met
+        if met:
+            if loose and pr.max_divergence >= settings.pressure.divergence_tolerance:
+                # met on a projection short of D₀: the same trial again, its projection taken on to D₀
                 if timer is not None:
                     timer.lap("dem")
                 continue

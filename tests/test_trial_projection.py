@@ -31,9 +31,9 @@ def _forced_run(factor: float, steps: int) -> tuple[CoupledSimulation, list]:
 def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
     """150 forcing steps (0.94 √(d/g), past the onset C1 = 0.89 √(d/g)): with the default factor 100 every step's
     last projection meets D₀ and the body-velocity iteration converges; the Bi-CGSTAB iterations fall by a fifth
-    (measured 2208 → 1742; 14.15 → 11.02 per step over 1500 steps in benchmarks/paper_case.py); the grain's velocity
-    and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed (measured 9.7e-7 and 9.5e-7 after 150
-    steps; a regression bound ten times that), well inside the iteration's own velocity tolerance, 1e-3 of the step's
+    (measured 2208 → 1746; 15.06 → 11.95 per step over 2000 steps in benchmarks/paper_case.py); the grain's velocity
+    and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed (measured 1.1e-6 and 3.8e-7 after 150
+    steps; a regression bound nine times the larger), well inside the iteration's own velocity tolerance, 1e-3 of the step's
     velocity change."""
     exact, exact_reports = _forced_run(1.0, 150)
     inexact, inexact_reports = _forced_run(CouplingSettings().trial_divergence_factor, 150)
@@ -51,22 +51,24 @@ def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
         < 1e-5 * speed
 
 
-def test_a_step_never_ends_on_the_inexact_projection():
-    """The settled grain resting in still water: its first trial often meets the tolerances already, so with every
-    projection to D₀ many steps take one iteration (the control; measured 22 of 40); with the inexact first
-    projection none may stop there: a trial that meets the tolerances on it is checked again, unchanged, after its
-    projection is taken on to D₀ (measured: 2 iterations on every step, Bi-CGSTAB iterations 285 against 316 over
-    the 40 steps)."""
+def test_a_step_never_ends_short_of_d0():
+    """The settled grain resting in still water, where the first trial often meets the tolerances already (with every
+    projection to D₀, 22 of 40 steps stop after one iteration: the control). With a first projection to 1e4 D₀ —
+    far short of D₀, so that such a trial cannot be accepted on it — every step still ends below D₀: a trial that met
+    the tolerances on a projection short of D₀ is checked again, unchanged, after that projection is taken on to D₀
+    (accepting it instead ended a step at 950 D₀, its projection having done no solve at all). The next step's first
+    projection then goes to D₀ at once, so single-iteration steps remain."""
     runs = {}
-    for factor in (1.0, 100.0):
+    for factor in (1.0, 1.0e4):
         simulation = CoupledSimulation(scene(CASE).with_changes(
             coupling=CouplingSettings(trial_divergence_factor=factor)))
         simulation.run(steps=400, phase="settling")
         runs[factor] = [simulation.advance() for _ in range(40)]
     assert sum(r.constraint.iterations == 1 for r in runs[1.0]) >= 10
-    for report in runs[100.0]:
-        assert report.constraint.iterations >= 2 and report.constraint.converged
+    for report in runs[1.0e4]:
+        assert report.constraint.converged
         assert report.fluid.max_divergence < CASE.pressure.divergence_tolerance
+    assert any(r.constraint.iterations == 1 for r in runs[1.0e4])
 
 
 def test_trial_settings_only_when_the_iteration_can_go_on():
