@@ -35,6 +35,7 @@ import dataclasses
 import io
 import os
 import pstats
+import statistics
 import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -118,15 +119,14 @@ def _compare_trial_factor(case: IncipientMotionCase, steps: int, coupling: Coupl
             m = forcing_steps(case, steps, coupling=exact if name == "exact" else coupling)
             times[name].append(m["per_step"])
             inner[name] = m["inner"]
-    ratio = sorted(t / e for t, e in zip(times["trial"], times["exact"]))
-    median = ratio[len(ratio) // 2] if len(ratio) % 2 else 0.5 * (ratio[len(ratio) // 2 - 1] + ratio[len(ratio) // 2])
+    ratio = [t / e for t, e in zip(times["trial"], times["exact"])]
     for name, factor in (("exact", 1.0), ("trial", coupling.trial_divergence_factor)):
-        values = sorted(times[name])
+        values = times[name]
         print(f"[constrained, trial factor {factor:g}] {steps} forcing steps × {pairs}: median "
-              f"{1e3 * values[len(values) // 2]:.3f} ms/step (min {1e3 * values[0]:.3f}, max {1e3 * values[-1]:.3f}); "
-              f"{inner[name]:.2f} inner iterations per step")
-    print(f"[constrained] trial factor {coupling.trial_divergence_factor:g} / 1: median paired ratio {median:.3f} "
-          f"(min {ratio[0]:.3f}, max {ratio[-1]:.3f})")
+              f"{1e3 * statistics.median(values):.3f} ms/step (min {1e3 * min(values):.3f}, max "
+              f"{1e3 * max(values):.3f}); {inner[name]:.2f} inner iterations per step")
+    print(f"[constrained] trial factor {coupling.trial_divergence_factor:g} / 1: median paired ratio "
+          f"{statistics.median(ratio):.3f} (min {min(ratio):.3f}, max {max(ratio):.3f})")
 
 
 def main() -> None:

@@ -145,7 +145,8 @@ def flatten_config(config: Mapping, prefix: str = "") -> dict:
 
 
 def _git(*arguments: str) -> str | None:
-    """stdout of ``git arguments`` run in the package's directory, stripped; None if git fails or is missing."""
+    """stdout of ``git arguments`` run in the package's directory, stripped; None if git fails or is missing. Without
+    optional locks (``GIT_OPTIONAL_LOCKS=0``), so a status query never takes the index lock from a concurrent git."""
     try:
         result = subprocess.run(
             ["git", *arguments],
@@ -154,6 +155,7 @@ def _git(*arguments: str) -> str | None:
             text=True,
             timeout=5,
             check=False,
+            env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"},
         )
     except (OSError, subprocess.SubprocessError):
         return None
@@ -166,9 +168,10 @@ def _git_revision() -> str:
 
 
 def _git_tree() -> str:
-    """"clean" when the tracked files are those of the revision, "modified" when some differ (the numbers then come
-    from code no revision holds), "unknown" outside a git checkout."""
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    """"clean" when the tracked code (Python files, pyproject.toml) is that of the revision, "modified" when some
+    differs (the numbers then come from code no revision holds), "unknown" outside a git checkout. Data files are
+    left out: a validation cache rewritten in the working tree does not change the code."""
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", "*.py", "pyproject.toml")
     if status is None:
         return "unknown"
     return "modified" if status else "clean"

@@ -181,13 +181,14 @@ class SolverSettings:
     advection_splitting : AdvectionSplitting
     advection_rate : AdvectionRate
     fluid_pressure_solve : FluidPressureSolve
-        The fluid step's pressure solve (:func:`mics_core.step.step`; the coupled steps have their own).
-        ``ITERATIVE`` (default): C-HSMAC with Bi-CGSTAB, which skips the solve when the predicted faces already meet
-        D₀, so a steady state is a fixed point of the step only to within D₀. ``DIRECT``: one exact solve by a sparse
-        LU on every step (:func:`mics_core.pressure.project_direct`), factored at the first step and again whenever
-        the face coefficients β change; a steady state is then a fixed point to round-off. Meant for flows whose
-        density does not change (no particles, or particles that do not move); with moving particles it refactors
-        every step (≈ 5 ms at 48 × 40 cells).
+        The pressure solve of the fluid step (:func:`mics_core.step.step`: fluid-only runs and the paper's coupling
+        order; the constrained coupling has its own, ``CouplingSettings.held_pressure_solve`` and
+        ``mobile_pressure_solve``). ``ITERATIVE`` (default): C-HSMAC with Bi-CGSTAB, which skips the solve when the
+        predicted faces already meet D₀, so a steady state is a fixed point of the step only to within D₀.
+        ``DIRECT``: one exact solve by a sparse LU on every step (:func:`mics_core.pressure.project_direct`),
+        factored at the first step and again whenever the face coefficients β change; a steady state is then a fixed
+        point to round-off. Meant for flows whose density does not change (no particles, or particles that do not
+        move); with moving particles (the paper's order) it refactors every step (≈ 5 ms at 48 × 40 cells).
     advective_viscous_limit : float
         Largest allowed Ψ = max|u|² Δt/ν_f [1] with ``AdvectionRate.RICHARDSON`` (ignored otherwise), checked before
         the first step and after every step; exceeding it stops the run. The default :data:`ADVECTIVE_VISCOUS_LIMIT`
@@ -209,6 +210,9 @@ class SolverSettings:
 
     def __post_init__(self) -> None:
         require_positive(self, "time_step", "s")
+        if not isinstance(self.fluid_pressure_solve, FluidPressureSolve):
+            raise ValueError(f"SolverSettings.fluid_pressure_solve must be a FluidPressureSolve "
+                             f"({', '.join(m.name for m in FluidPressureSolve)}), got {self.fluid_pressure_solve!r}")
         for name in ("courant_limit", "viscous_limit", "advective_viscous_limit"):
             require_positive(self, name, "1", allow_infinite=True)  # an infinite limit switches its guard off
 

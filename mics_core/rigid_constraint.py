@@ -56,7 +56,9 @@ rigid velocity U_k(x_c) = v_k + ω_k ẑ × (x_c − X_k) of the disc(s) coverin
    for the rotation. The fixed point is the
    added-mass-consistent answer: the flow of step 2 is the flow of a body moving at U. Stops when
    |Û − U| is below the tolerances of ``CouplingSettings``; a contact-held particle is solved exactly like a free one,
-   its contacts supplying the reaction.
+   its contacts supplying the reaction. The first projection of a step stops at a looser D₀ (×
+   ``CouplingSettings.trial_divergence_factor``, an inexact Newton step) unless the last step accepted its first
+   trial; a step never ends on a flow that misses D₀ (docs/method.md §8b step 4).
 5. **Geometry update without damping the fluid.** After the DEM moves the bodies, with the fluid part
    φ_c = u_c − α_c R_c kept: u_c ← α'_c R'_c + φ_c · min(1, (1 − α'_c)/(1 − α_c)) + max(0, α_c − α'_c) R_c
    (primes: new positions and velocities). A cell that stays covered the same keeps its fluid part untouched —
@@ -75,6 +77,7 @@ span, SI units.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -201,11 +204,11 @@ class CouplingSettings:
         independent of Δt. It must be positive and not shorter than the time step (one within 1e-9 of Δt is Δt).
     trial_divergence_factor : the first projection of a step's body-velocity iteration (any particle mobile) stops at
         max|div û| < this × D₀ instead of D₀ [1] (≥ 1; 1: every projection to D₀, the scheme as before), unless the
-        last step's first trial already met the tolerances (a grain at rest: then this one likely does too, and goes
-        to D₀ at once). That projection only gives the force for the first velocity update, and the iteration cannot
-        stop on a flow that does not meet D₀: a trial that meets the tolerances on it is checked again, unchanged,
-        once C-HSMAC has taken that flow on to D₀. So every step still ends on a flow that meets D₀ and a velocity
-        within the tolerances above (an inexact Newton step, docs/method.md §8b).
+        last step accepted its first trial (a grain at rest: then this one likely will too, and goes to D₀ at once);
+        not used when ``max_iterations`` < 3. That projection only gives the force for the first velocity update,
+        and the iteration cannot stop on a flow that does not meet D₀: a trial that meets the tolerances on it is
+        checked again, unchanged, once C-HSMAC has taken that flow on to D₀. So every step still ends on a flow that
+        meets D₀ and a velocity within the tolerances above (an inexact Newton step, docs/method.md §8b).
     """
 
     max_iterations: int = 30
@@ -233,7 +236,7 @@ class CouplingSettings:
         require_positive(self, "refactor_change", "1", allow_infinite=True)  # ∞: never refactor for a change
         tau = self.sub_grid_time_scale
         factor = self.trial_divergence_factor
-        if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and math.isfinite(factor)
+        if not (isinstance(factor, numbers.Real) and not isinstance(factor, bool) and math.isfinite(factor)
                 and factor >= 1.0):
             raise ValueError(f"CouplingSettings.trial_divergence_factor must be a finite number ≥ 1 [1], "
                              f"got {self.trial_divergence_factor!r}")
@@ -244,9 +247,10 @@ class CouplingSettings:
 
 def trial_pressure_settings(pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
     """The pressure settings of the body-velocity iteration's first projection: ``pressure`` with D₀ multiplied by
-    ``coupling.trial_divergence_factor``; None when that factor is 1 (every projection to D₀) or the iteration may
-    stop after one projection (``max_iterations`` = 1), since a step must end on a projection to D₀."""
-    if coupling.trial_divergence_factor == 1.0 or coupling.max_iterations < 2:
+    ``coupling.trial_divergence_factor``; None when that factor is 1 (every projection to D₀) or ``max_iterations``
+    < 3: a step must end on a flow that meets D₀, and the loose projection must leave room for its re-check and for
+    a Broyden update."""
+    if coupling.trial_divergence_factor == 1.0 or coupling.max_iterations < 3:
         return None
     return replace(pressure, divergence_tolerance=pressure.divergence_tolerance * coupling.trial_divergence_factor)
 
@@ -353,9 +357,9 @@ class ConstraintWorkspace:
         self.body_change = np.zeros((nx, ny))
         self.fluid_density_field = grid.new_scalar()
         self.broyden = BroydenSolver()
-        # whether the last general step's first trial met the tolerances (then this step's first projection goes to
-        # D₀ at once, CouplingSettings.trial_divergence_factor)
-        self.first_trial_met = False
+        # whether the last general step accepted its first trial (a grain at rest): this step's first projection
+        # then goes to D₀ at once (CouplingSettings.trial_divergence_factor); cleared by a held step and on placing
+        self.first_trial_accepted = False
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
         self.contact_plan: _contacts.ContactPlan | None = None
         # per-step buffers of the general step
@@ -658,6 +662,7 @@ def _held_step(state, particles, contact_state, grid, boundaries, fluid, setting
     general step (tests/test_hold_phase.py); with DIRECT the projection's first solve is exact
     (:func:`mics_core.pressure.project_direct`) and the results agree to the iterative solver's tolerance.
     """
+    ws.first_trial_accepted = False  # the next general step starts from a held state
     cache = ws.hold
     if cache is None or not cache.matches(state, particles, boundaries, fluid, settings, coupling):
         cache = ws.hold = HoldCache(state, particles, grid, boundaries, fluid, settings, coverage, coupling)
@@ -894,12 +899,13 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     if timer is not None:
         timer.lap("constraint_setup")
     trial_pressure = trial_pressure_settings(settings.pressure, coupling)
+    updated = False  # a Broyden update was made (the first trial was not accepted)
     while True:
         iterations += 1
-        # the first trial's projection to the looser trial D₀ (CouplingSettings.trial_divergence_factor); a step ends
-        # only on a flow that meets D₀
-        # (not when the last step's first trial met the tolerances)
-        loose = iterations == 1 and trial_pressure is not None and mobile.any() and not ws.first_trial_met
+        # the first projection to the trial D₀ (CouplingSettings.trial_divergence_factor) unless the last step
+        # accepted its first trial; a step ends only on a flow that meets D₀
+        loose = (iterations == 1 and trial_pressure is not None and mobile.any()
+                 and not ws.first_trial_accepted)
         psettings = trial_pressure if loose else settings.pressure
         # β̃ is the same in every iteration of the step: its operator is built by the first projection only
         if factorization is not None:
@@ -948,10 +954,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         force_scale = np.maximum(np.hypot(*body_force[mobile].T), np.hypot(*fluid_force[mobile].T))
         allowed = (coupling.velocity_tolerance * scale + coupling.force_tolerance * force_scale * dt / mass[mobile]
                    + coupling.absolute_velocity_tolerance)
-        met = bool(np.all(size <= allowed))
-        if iterations == 1:
-            ws.first_trial_met = met
-        if met:
+        if np.all(size <= allowed):
             if loose and pr.max_divergence >= settings.pressure.divergence_tolerance:
                 # met on a projection short of D₀: the same trial again, its projection taken on to D₀
                 if timer is not None:
@@ -959,6 +962,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
                 continue
             converged = True
         if converged or iterations >= coupling.max_iterations:
+            ws.first_trial_accepted = converged and not updated
             particles_result = candidate
             contact_state.first, contact_state.second = candidate_contacts.first, candidate_contacts.second
             contact_state.tangential_displacement = candidate_contacts.tangential_displacement
@@ -968,6 +972,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
             break
         # quasi-Newton (Broyden) update of the trial velocity, then shift the faces by the change of interp(u*)
         x_next = ws.broyden.next(x_trial, residual, _initial_inverse(weight, mobile))
+        updated = True
         _unpack(x_next, trial, radius, mobile)
         if timer is not None:
             timer.lap("dem")

@@ -39,7 +39,7 @@ from .grid import GHOST, Grid
 from .kernels.fluid_kernels import add_face_terms, corrector, courant_and_finite, predictor
 from .linear.direct import DirectPoissonSolver
 from .parameters import (AdvectionRate, AdvectionSplitting, FluidPressureSolve, FluidProperties, GravityPlacement,
-                         SolverSettings)
+                         Preconditioner, SolverSettings)
 from .state import FlowState
 from .viscous import FaceViscosity, face_viscosity, viscous_rate
 
@@ -99,6 +99,8 @@ class FluidWorkspace:
         a_p(p^{n+1}) and a_F [m/s²].
     pressure_acceleration, body_acceleration : ndarray (2, nx, ny)
         Their centre means ā_p, ā_F [m/s²].
+    direct : DirectPoissonSolver or None
+        The LU of the last operator ``FluidPressureSolve.DIRECT`` factored (:meth:`direct_solver`).
     """
 
     def __init__(self, grid: Grid, boundaries: BoundaryConditions,
@@ -124,7 +126,12 @@ class FluidWorkspace:
 
         self._pressure_ws = None
         self._pressure_key = None
-        self._direct = None  # (key, β it factored, own workspace, DirectPoissonSolver) of FluidPressureSolve.DIRECT
+        # FluidPressureSolve.DIRECT: its own pressure workspace (for the key: boundary kinds, preconditioner), the β it
+        # factored and the factorisation (``direct``, a DirectPoissonSolver; None until the first such step)
+        self._direct_workspace = None
+        self._direct_key = None
+        self._direct_beta = None
+        self.direct: DirectPoissonSolver | None = None
 
     def update(self, boundaries: BoundaryConditions) -> None:
         """Use ``boundaries`` from now on (ghost plans rebuilt only if they changed)."""
@@ -140,19 +147,23 @@ class FluidWorkspace:
             self._pressure_key = preconditioner
         return self._pressure_ws
 
-    def direct_solver(self, beta: np.ndarray, preconditioner) -> tuple["_pressure.PressureWorkspace",
-                                                                         DirectPoissonSolver]:
+    def direct_solver(self, beta: np.ndarray, preconditioner: Preconditioner) -> tuple["_pressure.PressureWorkspace",
+                                                                                       DirectPoissonSolver]:
         """A pressure workspace whose coefficients are those of ``beta`` [m³/kg] and the LU of that operator, for
         ``FluidPressureSolve.DIRECT``. Both are this method's own (a coupled step writing its β̃ into the shared
-        workspace cannot change them) and are rebuilt only when ``beta``, the boundary kinds or ``preconditioner``
-        differ from those factored: one array comparison per step otherwise."""
+        workspace cannot change them). The workspace is rebuilt when the boundary kinds or ``preconditioner``
+        change; the coefficients and the LU when ``beta`` differs from the one factored (one array comparison per
+        step otherwise)."""
         key = (self.boundaries.kinds, preconditioner)
-        cached = self._direct
-        if cached is None or cached[0] != key or not np.array_equal(cached[1], beta):
-            pws = _pressure.PressureWorkspace(self.grid, self.boundaries, preconditioner)  # not the shared cache's
-            pws.solver.set_coefficients(beta)
-            cached = self._direct = (key, beta.copy(), pws, DirectPoissonSolver(pws.solver.hierarchy, self.grid.cells))
-        return cached[2], cached[3]
+        if self._direct_workspace is None or self._direct_key != key:
+            self._direct_workspace = _pressure.PressureWorkspace(self.grid, self.boundaries, preconditioner)
+            self._direct_key = key
+            self.direct = None
+        if self.direct is None or not np.array_equal(self._direct_beta, beta):
+            self._direct_workspace.solver.set_coefficients(beta)
+            self._direct_beta = beta.copy()
+            self.direct = DirectPoissonSolver(self._direct_workspace.solver.hierarchy, self.grid.cells)
+        return self._direct_workspace, self.direct
 
 
 def rates(state: FlowState, grid: Grid, settings: SolverSettings, ws: FluidWorkspace, timer=None) -> None:

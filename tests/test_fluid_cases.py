@@ -345,9 +345,10 @@ def _one_step_changes(case, settings, steps: int, samples: int) -> np.ndarray:
 @pytest.mark.parametrize("divergence_tolerance", [None, 1e-6], ids=["case D0", "default D0"])
 def test_steady_cavity_is_a_fixed_point_with_the_direct_fluid_solve(divergence_tolerance):
     """The same cavity at its own D₀ (1e-8 U/Δx) and at PressureSettings' default (1e-6 1/s = 6e-8 U/Δx here):
-    C-HSMAC skips the solve whenever the predicted faces already meet D₀, so the steady state moves by ~D₀ from step
-    to step (measured 2.8e-8 / 1.5e-7 U, median of 40 steps); ``FluidPressureSolve.DIRECT`` solves exactly on every
-    step and the change is round-off (measured 3e-16 U)."""
+    C-HSMAC skips the solve whenever the predicted faces already meet D₀, so the steady state keeps moving by about
+    D₀ from step to step (the control: a median change above 1e-8 U over 40 steps); ``FluidPressureSolve.DIRECT``
+    solves exactly on every step and the change is round-off, below 1e-12 U (the measured values:
+    docs/validation.md §7.2)."""
     pressure = None if divergence_tolerance is None else PressureSettings(divergence_tolerance=divergence_tolerance)
     iterative = cavity(16, reynolds=50.0, pressure=pressure)
     skipping = _one_step_changes(iterative, iterative.settings, 1500, 40)
@@ -372,18 +373,24 @@ def test_direct_fluid_solve_refactors_when_the_density_changes():
     ws = FluidWorkspace(g, case.boundaries)
     for _ in range(20):
         step(state, g, case.boundaries, case.fluid, settings, ws)
-    uniform = ws._direct[3]
+    uniform = ws.direct
     heavy = g.interior(state.density)
     heavy[4:9, 5:11] *= 2.5
     twin = state.copy()
     first = step(state, g, case.boundaries, case.fluid, settings, ws)
     assert (first.outer_iterations, first.inner_iterations) == (1, 0) and first.pressure_converged
-    factored = ws._direct[3]
+    factored = ws.direct
     assert factored is not uniform
     second = step(state, g, case.boundaries, case.fluid, settings, ws)  # same β: the same factors
-    assert ws._direct[3] is factored and (second.outer_iterations, second.inner_iterations) == (1, 0)
+    assert ws.direct is factored and (second.outer_iterations, second.inner_iterations) == (1, 0)
     tight = dataclasses.replace(case.settings, pressure=PressureSettings(divergence_tolerance=1e-12 * 16,
                                                                          solver_tolerance=1e-10))
     step(twin, g, case.boundaries, case.fluid, tight, FluidWorkspace(g, case.boundaries))
     step(twin, g, case.boundaries, case.fluid, tight, FluidWorkspace(g, case.boundaries))
     np.testing.assert_allclose(g.interior(state.velocity), g.interior(twin.velocity), rtol=0, atol=1e-9)
+
+
+def test_fluid_pressure_solve_must_be_the_enum():
+    """A string is refused with a message naming the field, rather than silently running the iterative solve."""
+    with pytest.raises(ValueError, match="fluid_pressure_solve"):
+        SolverSettings(time_step=1e-3, fluid_pressure_solve="direct")

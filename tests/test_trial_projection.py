@@ -30,17 +30,16 @@ def _forced_run(factor: float, steps: int) -> tuple[CoupledSimulation, list]:
 
 def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
     """150 forcing steps (0.94 √(d/g), past the onset C1 = 0.89 √(d/g)): with the default factor 100 every step's
-    last projection meets D₀ and the body-velocity iteration converges; the Bi-CGSTAB iterations fall by a fifth
-    (measured 2208 → 1746; 15.06 → 11.95 per step over 2000 steps in benchmarks/paper_case.py); the grain's velocity
-    and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed (measured 1.1e-6 and 3.8e-7 after 150
-    steps; a regression bound nine times the larger), well inside the iteration's own velocity tolerance, 1e-3 of the step's
-    velocity change."""
+    last projection meets D₀ and the body-velocity iteration converges; the Bi-CGSTAB iterations fall by at least a
+    tenth; the grain's velocity and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed — a
+    regression bound well inside the iteration's own velocity tolerance, 1e-3 of the step's velocity change (the
+    measured values: docs/validation.md §7.8)."""
     exact, exact_reports = _forced_run(1.0, 150)
     inexact, inexact_reports = _forced_run(CouplingSettings().trial_divergence_factor, 150)
     tolerance = CASE.pressure.divergence_tolerance
     for report in inexact_reports:
         assert report.fluid.pressure_converged and report.fluid.max_divergence < tolerance
-        assert report.constraint.converged and report.constraint.iterations >= 2
+        assert report.constraint.converged
     inner = [sum(r.fluid.inner_iterations for r in reports) for reports in (exact_reports, inexact_reports)]
     assert inner[1] < 0.9 * inner[0], inner
     k = ~exact.particles.fixed
@@ -53,10 +52,10 @@ def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
 
 def test_a_step_never_ends_short_of_d0():
     """The settled grain resting in still water, where the first trial often meets the tolerances already (with every
-    projection to D₀, 22 of 40 steps stop after one iteration: the control). With a first projection to 1e4 D₀ —
-    far short of D₀, so that such a trial cannot be accepted on it — every step still ends below D₀: a trial that met
-    the tolerances on a projection short of D₀ is checked again, unchanged, after that projection is taken on to D₀
-    (accepting it instead ended a step at 950 D₀, its projection having done no solve at all). The next step's first
+    projection to D₀ at least 10 of 40 steps stop after one iteration: the control). With a first projection to
+    1e4 D₀ — so far short of D₀ that such a trial cannot be accepted on it — every step still ends below D₀: a trial
+    that met the tolerances on a projection short of D₀ is checked again, unchanged, after that projection is taken
+    on to D₀ (a mutant that accepts it instead fails here, ending a step far above D₀). The next step's first
     projection then goes to D₀ at once, so single-iteration steps remain."""
     runs = {}
     for factor in (1.0, 1.0e4):
@@ -74,7 +73,8 @@ def test_a_step_never_ends_short_of_d0():
 def test_trial_settings_only_when_the_iteration_can_go_on():
     pressure = PressureSettings(divergence_tolerance=2e-6)
     assert trial_pressure_settings(pressure, CouplingSettings(trial_divergence_factor=1.0)) is None
-    assert trial_pressure_settings(pressure, CouplingSettings(max_iterations=1)) is None  # would end on the loose one
+    assert trial_pressure_settings(pressure, CouplingSettings(max_iterations=2)) is None  # no room for the re-check
+    assert trial_pressure_settings(pressure, CouplingSettings(max_iterations=3)) is not None
     loose = trial_pressure_settings(pressure, CouplingSettings(trial_divergence_factor=50.0))
     assert loose == dataclasses.replace(pressure, divergence_tolerance=2e-6 * 50.0)
 

@@ -23,10 +23,10 @@ from mics_study.files import atomic_write_bytes
 def write(path: Path, document: Any, indent: int | None = 1) -> None:
     """Write ``document`` as JSON to ``path`` atomically (its directory is created if missing), with the study
     service's writer (:func:`mics_study.files.atomic_write_bytes`: fsynced, the permissions of the umask). NaN stays
-    NaN, as ``json.dumps`` writes it. A dict ``document`` without a ``provenance`` key gets one (in place), the code
-    and environment writing it (:func:`mics_core.io.provenance`)."""
+    NaN, as ``json.dumps`` writes it. A dict ``document`` without a ``provenance`` key is written with one, the code
+    and environment writing it (:func:`mics_core.io.provenance`); ``document`` itself is left as it is."""
     if isinstance(document, dict) and "provenance" not in document:
-        document["provenance"] = provenance()
+        document = {**document, "provenance": provenance()}
     atomic_write_bytes(Path(path), json.dumps(document, indent=indent).encode("utf-8"))
 
 
