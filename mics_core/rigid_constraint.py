@@ -234,12 +234,11 @@ class CouplingSettings:
         require_positive(self, "coefficient_floor", "1", at_most=1.0)
         require_positive(self, "refactor_iterations", "1")
         require_positive(self, "refactor_change", "1", allow_infinite=True)  # ∞: never refactor for a change
-        tau = self.sub_grid_time_scale
         factor = self.trial_divergence_factor
         if not (isinstance(factor, numbers.Real) and not isinstance(factor, bool) and math.isfinite(factor)
                 and factor >= 1.0):
-            raise ValueError(f"CouplingSettings.trial_divergence_factor must be a finite number ≥ 1 [1], "
-                             f"got {self.trial_divergence_factor!r}")
+            raise ValueError(f"CouplingSettings.trial_divergence_factor must be a finite number ≥ 1 [1], got {factor!r}")
+        tau = self.sub_grid_time_scale
         if tau is not None and not (math.isfinite(tau) and tau > 0.0):
             raise ValueError(f"CouplingSettings.sub_grid_time_scale must be a positive time in seconds or None, "
                              f"got {tau!r}")
@@ -360,6 +359,7 @@ class ConstraintWorkspace:
         # whether the last general step accepted its first trial (a grain at rest): this step's first projection
         # then goes to D₀ at once (CouplingSettings.trial_divergence_factor); cleared by a held step and on placing
         self.first_trial_accepted = False
+        self._trial_pressure = None  # (pressure settings, coupling settings, trial_pressure_settings of the two)
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
         self.contact_plan: _contacts.ContactPlan | None = None
         # per-step buffers of the general step
@@ -371,6 +371,14 @@ class ConstraintWorkspace:
         self.acceleration = np.zeros((2, nx, ny))
         self.old_fraction_cells = np.zeros((nx, ny))
         self.zeros_cells = np.zeros((nx, ny))
+
+    def trial_pressure(self, pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
+        """:func:`trial_pressure_settings` of ``pressure`` and ``coupling``, kept while the run passes the same two
+        objects (a dataclass copy per step otherwise)."""
+        kept = self._trial_pressure
+        if kept is None or kept[0] is not pressure or kept[1] is not coupling:
+            kept = self._trial_pressure = (pressure, coupling, trial_pressure_settings(pressure, coupling))
+        return kept[2]
 
     def forget_swept_exchange(self) -> None:
         """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
@@ -898,7 +906,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     contact_report = None
     if timer is not None:
         timer.lap("constraint_setup")
-    trial_pressure = trial_pressure_settings(settings.pressure, coupling)
+    trial_pressure = ws.trial_pressure(settings.pressure, coupling)
     updated = False  # a Broyden update was made (the first trial was not accepted)
     while True:
         iterations += 1
