@@ -37,7 +37,7 @@ from .contacts import ContactState
 from .coupling import CoupledStepReport, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
 from .grid import Grid
 from .parameters import ContactParameters
-from .rigid_constraint import CouplingSettings
+from .rigid_constraint import DEFAULT_COUPLING_SETTINGS, CouplingSettings
 from .scene import Scene
 from .simulation import SimulationDiverged, check_advective_viscous, check_initial, check_step, step_where
 from .state import ParticleSet
@@ -67,7 +67,7 @@ def check_coupled_step(report: CoupledStepReport, particles: ParticleSet, grid: 
     where = step_where(report.fluid, context)
     constraint = report.constraint
     if constraint is not None and not constraint.converged:
-        limit = (coupling or CouplingSettings()).max_iterations
+        limit = (coupling or DEFAULT_COUPLING_SETTINGS).max_iterations
         raise CouplingNotConverged(
             f"{where}: the body-velocity iteration did not converge in {constraint.iterations} iterations "
             f"(CouplingSettings.max_iterations = {limit}); last change of the body velocity "

@@ -78,7 +78,8 @@ from .boundary import BoundaryConditions
 from .grid import Grid
 from .parameters import AdvectionSplitting, ContactParameters, FluidProperties, GravityPlacement, SolverSettings
 from .state import FlowState, ParticleSet
-from .rigid_constraint import ConstraintReport, ConstraintWorkspace, CouplingSettings, constrained_step
+from .rigid_constraint import (DEFAULT_COUPLING_SETTINGS, ConstraintReport, ConstraintWorkspace, CouplingSettings,
+                               constrained_step)
 from .step import FluidWorkspace, StepReport, step as fluid_step
 
 
@@ -209,7 +210,7 @@ def coupled_step(state: FlowState, particles: ParticleSet, contact_state: _conta
         scheme = coupling_scheme(scheme)
     if scheme is CouplingScheme.CONSTRAINED:
         return _constrained(state, particles, contact_state, grid, boundaries, fluid, settings, contact_parameters,
-                            workspace, coupling_settings or CouplingSettings())
+                            workspace, coupling_settings or DEFAULT_COUPLING_SETTINGS)
     if scheme is CouplingScheme.RIGID_PREDICTOR:
         return _rigid_predictor_step(state, particles, contact_state, grid, boundaries, fluid, settings,
                                      contact_parameters, workspace)

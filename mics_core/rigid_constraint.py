@@ -244,6 +244,10 @@ class CouplingSettings:
                              f"got {tau!r}")
 
 
+DEFAULT_COUPLING_SETTINGS = CouplingSettings()
+"""The defaults, one frozen instance: what a run without its own settings uses (the run loop passes the same object
+every step, so the settings derived from it are kept, :meth:`ConstraintWorkspace.trial_pressure`)."""
+
 def trial_pressure_settings(pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
     """The pressure settings of the body-velocity iteration's first projection: ``pressure`` with D₀ multiplied by
     ``coupling.trial_divergence_factor``; None when that factor is 1 (every projection to D₀) or ``max_iterations``
@@ -325,6 +329,7 @@ class ConstraintWorkspace:
         nx, ny = grid.shape
         self.fraction = np.zeros((nx, ny))  # α_c
         self.wall_length = np.zeros((nx, ny))  # ℓ_c, disc boundary inside each cell [m]
+        self.continuous: ContinuousWallShear | None = None  # the last step's wall-shear geometry (its arrays reused)
         self.rigid = np.zeros((2,) + grid.padded_shape)  # α R at the centres (padded, ghosts zero)
         self.rigid_trial = np.zeros((2,) + grid.padded_shape)
         self.face_fluid = grid.new_face()  # 1 − α_f
@@ -403,8 +408,10 @@ def _rigid_field(coverage: _particles.Coverage, particles: ParticleSet, out: np.
     return _particles.impose_rigid_motion(coverage, particles, out)
 
 
-def _single_body_cells(coverage: _particles.Coverage, boundaries: BoundaryConditions) -> np.ndarray:
-    """1 where a cell's 3 × 3 neighbourhood touches one body only, else 0 (nx, ny).
+def _single_body_cells(coverage: _particles.Coverage, boundaries: BoundaryConditions, out: np.ndarray | None = None,
+                       count: np.ndarray | None = None) -> np.ndarray:
+    """1 where a cell's 3 × 3 neighbourhood touches one body only, else 0 (nx, ny), into ``out`` (float) when given;
+    ``count``: (nx, ny) int64 scratch, allocated when not given.
 
     Bodies are the discs and the non-periodic sides of the domain (walls). Where two bodies meet — the gap at a
     contact point, a disc near a wall — the wall-shear model of one smooth surface does not hold (the fluid
@@ -412,10 +419,13 @@ def _single_body_cells(coverage: _particles.Coverage, boundaries: BoundaryCondit
     two bodies); those cells get no wall shear.
     """
     nx, ny = coverage.grid.shape
-    out = np.zeros((nx, ny))
+    if out is None:
+        out = np.empty((nx, ny))
+    if count is None:
+        count = np.empty((nx, ny), dtype=np.int64)
+    out.fill(0.0)  # the kernel stamps particle marks into it before writing the mask
     _pkernels.single_body_mask(coverage.offsets, coverage.cell_index, nx, ny, coverage.periodic[0],
-                               coverage.periodic[1], not boundaries.periodic(0), not boundaries.periodic(1),
-                               np.zeros((nx, ny), dtype=np.int64), out)
+                               coverage.periodic[1], not boundaries.periodic(0), not boundaries.periodic(1), count, out)
     return out
 
 
@@ -458,30 +468,49 @@ class ContinuousWallShear:
     """Geometry of ``WallShearModel.CONTINUOUS`` at the step-n positions: per cell the body index (−1: no wall
     shear), the arm x_c − X_k [m] and the step factor F_c [1]
     (:func:`~mics_core.kernels.constraint_kernels.wall_shear_geometry`), plus the output buffers of
-    :func:`~mics_core.kernels.constraint_kernels.wall_shear_increment`."""
+    :func:`~mics_core.kernels.constraint_kernels.wall_shear_increment`.
+
+    ``reuse``: an earlier instance of the same grid and particle count whose arrays this one takes over and
+    overwrites (a step's geometry replaces the last one's; the constrained step keeps one instance per workspace
+    instead of allocating about ten arrays every step). Every array is rewritten whole, so the result does not
+    depend on what the reused arrays held."""
 
     def __init__(self, coverage: _particles.Coverage, particles: ParticleSet, fraction: np.ndarray,
                  boundaries: BoundaryConditions, viscosity: float, time_step: float, coefficient: float,
-                 time_scale: float | None = None) -> None:
+                 time_scale: float | None = None, reuse: "ContinuousWallShear | None" = None) -> None:
         grid = coverage.grid
         relaxation_time = time_step if time_scale is None else time_scale
         nx, ny = grid.shape
-        self.body = np.full((nx, ny), -1, dtype=np.int64)
-        self.arm = np.zeros((2, nx, ny))
-        self.factor = np.zeros((nx, ny))
-        self.increment = np.zeros((2, nx, ny))
-        self.force = np.zeros((particles.count, 2))
-        self.torque = np.zeros(particles.count)
+        if reuse is not None and reuse.body.shape == (nx, ny) and reuse.torque.shape == (particles.count,):
+            self.body, self.arm, self.factor, self.increment = reuse.body, reuse.arm, reuse.factor, reuse.increment
+            self.force, self.torque = reuse.force, reuse.torque
+            self._wall_length, self._facing, self._mask = reuse._wall_length, reuse._facing, reuse._mask
+            self._count = reuse._count
+        else:
+            self.body = np.empty((nx, ny), dtype=np.int64)
+            self.arm = np.empty((2, nx, ny))
+            self.factor = np.empty((nx, ny))
+            self.increment = np.empty((2, nx, ny))
+            self.force = np.empty((particles.count, 2))
+            self.torque = np.empty(particles.count)
+            self._wall_length = np.empty((nx, ny))  # scratch of the geometry kernels
+            self._facing = np.empty((4, nx, ny))
+            self._mask = np.empty((nx, ny))
+            self._count = np.empty((nx, ny), dtype=np.int64)
         if coefficient <= 0.0 or particles.count == 0:
+            self.body.fill(-1)
+            self.arm.fill(0.0)
+            self.factor.fill(0.0)
+            self.increment.fill(0.0)
+            self.force.fill(0.0)
+            self.torque.fill(0.0)
             return
-        wall_length = np.empty((nx, ny))
-        facing = np.empty((4, nx, ny))
         _pkernels.boundary_length_and_facing(particles.position, particles.radius, grid.origin_x, grid.origin_y,
                                              grid.dx, grid.dy, nx, ny, coverage.periodic[0], coverage.periodic[1], 8.0,
-                                             wall_length, facing)
-        mask = _single_body_cells(coverage, boundaries)
+                                             self._wall_length, self._facing)
+        mask = _single_body_cells(coverage, boundaries, self._mask, self._count)
         _ckernels.wall_shear_geometry(coverage.offsets, coverage.cell_index, coverage.offset,
-                                      np.ascontiguousarray(fraction), wall_length, facing, mask, nx, ny,
+                                      np.ascontiguousarray(fraction), self._wall_length, self._facing, mask, nx, ny,
                                       coverage.periodic[0], coverage.periodic[1], grid.dx, grid.dy, viscosity,
                                       coefficient, relaxation_time, self.body, self.arm, self.factor)
         if relaxation_time != time_step:  # F_c = −(1 − e^{−k_c τ}) Δt/τ (:func:`_wall_friction_factor`)
@@ -822,8 +851,9 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
         _ckernels.mobile_predictor_parts(state.velocity, fws.advection, fws.viscous, state.density, fraction,
                                          ws.zeros_cells, ws.zeros_cells, ws.rigid, rho_f, dt, g, nx, ny, u_n,
                                          fluid_increment, viscous_force, friction_density)
-        continuous = ContinuousWallShear(coverage, particles, fraction, boundaries, fluid.kinematic_viscosity, dt,
-                                         coupling.wall_friction, sub_grid_time(coupling, dt))
+        continuous = ws.continuous = ContinuousWallShear(coverage, particles, fraction, boundaries,
+                                                         fluid.kinematic_viscosity, dt, coupling.wall_friction,
+                                                         sub_grid_time(coupling, dt), reuse=ws.continuous)
         fluid_increment += continuous.apply(state.velocity, particles, rho_f, grid.cell_volume, dt)
         friction_density.fill(0.0)
     else:  # the cell model, fused (:func:`~mics_core.kernels.constraint_kernels.mobile_predictor_parts`)
