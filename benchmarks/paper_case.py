@@ -1,7 +1,8 @@
 """Wall time of the paper's incipient-motion case per coupling scheme (goal: ≤ 2 s for 2000 forcing steps).
 
 Run: ``python benchmarks/paper_case.py [--cells-per-diameter 8] [--steps 2000] [--mobile-pressure-solve iterative|recycled_lu]
-[--sub-grid-time-scale TAU] [--trial-divergence-factor F] [--trial-factor-pairs N] [--resting-steps N] [--phases] [--profile]``
+[--sub-grid-time-scale TAU] [--trial-divergence-factor F] [--trial-factor-pairs N] [--pressure-guess-vectors K]
+[--guess-pairs N] [--resting-steps N] [--phases] [--profile]``
 (``CouplingSettings.mobile_pressure_solve`` of the constrained coupling, default iterative;
 ``CouplingSettings.sub_grid_time_scale`` τ [s], default τ = Δt; numba cache warm: the first
 call of a fresh install compiles; the script warms up before timing). Single process, single thread.
@@ -22,7 +23,9 @@ For each coupling (constrained, the default, and the paper's order):
    is the run loop's time outside the constrained step); with ``--trial-factor-pairs N``, N interleaved pairs of the
    forcing steps with the body-velocity iteration's first projection to D₀ (``trial_divergence_factor`` 1) and to the
    chosen factor (``--trial-divergence-factor``, default the coupling's, 100): per-step medians and the median of the
-   paired ratios (docs/method.md §8b step 4).
+   paired ratios (docs/method.md §8b step 4); with ``--guess-pairs N`` the same for the pressure solves started from
+   zero against the projected initial guess of ``--pressure-guess-vectors`` solutions (default the coupling's,
+   docs/method.md §4.3).
 
 Ratios constrained / paper are printed at the end.
 """
@@ -108,25 +111,26 @@ def forcing_steps(case: IncipientMotionCase, steps: int, profile: bool = False,
     return result
 
 
-def _compare_trial_factor(case: IncipientMotionCase, steps: int, coupling: CouplingSettings, pairs: int) -> None:
-    """Print per-step medians of ``pairs`` interleaved runs (the order alternates) with every projection to D₀ and
-    with ``coupling``'s trial factor, and the median of the paired ratios."""
-    exact = dataclasses.replace(coupling, trial_divergence_factor=1.0)
-    times = {"exact": [], "trial": []}
+def _compare_pairs(case: IncipientMotionCase, steps: int, reference: CouplingSettings, candidate: CouplingSettings,
+                   names: tuple[str, str], pairs: int) -> None:
+    """Print per-step medians of ``pairs`` interleaved runs (the order alternates) of the forcing steps with the
+    ``reference`` and the ``candidate`` coupling settings (labelled ``names``), and the median of the paired ratios
+    candidate / reference."""
+    times = {name: [] for name in names}
     inner = {}
     for pair in range(pairs):
-        for name in (("exact", "trial") if pair % 2 == 0 else ("trial", "exact")):
-            m = forcing_steps(case, steps, coupling=exact if name == "exact" else coupling)
+        for name in (names if pair % 2 == 0 else names[::-1]):
+            m = forcing_steps(case, steps, coupling=reference if name == names[0] else candidate)
             times[name].append(m["per_step"])
             inner[name] = m["inner"]
-    ratio = [t / e for t, e in zip(times["trial"], times["exact"])]
-    for name, factor in (("exact", 1.0), ("trial", coupling.trial_divergence_factor)):
+    ratio = [t / e for t, e in zip(times[names[1]], times[names[0]])]
+    for name in names:
         values = times[name]
-        print(f"[constrained, trial factor {factor:g}] {steps} forcing steps × {pairs}: median "
-              f"{1e3 * statistics.median(values):.3f} ms/step (min {1e3 * min(values):.3f}, max "
-              f"{1e3 * max(values):.3f}); {inner[name]:.2f} inner iterations per step")
-    print(f"[constrained] trial factor {coupling.trial_divergence_factor:g} / 1: median paired ratio "
-          f"{statistics.median(ratio):.3f} (min {min(ratio):.3f}, max {max(ratio):.3f})")
+        print(f"[constrained, {name}] {steps} forcing steps × {pairs}: median {1e3 * statistics.median(values):.3f} "
+              f"ms/step (min {1e3 * min(values):.3f}, max {1e3 * max(values):.3f}); {inner[name]:.2f} inner iterations "
+              f"per step")
+    print(f"[constrained] {names[1]} / {names[0]}: median paired ratio {statistics.median(ratio):.3f} "
+          f"(min {min(ratio):.3f}, max {max(ratio):.3f})")
 
 
 def main() -> None:
@@ -147,10 +151,16 @@ def main() -> None:
                              "(CouplingSettings.trial_divergence_factor)")
     parser.add_argument("--trial-factor-pairs", type=int, default=0,
                         help="also time this many interleaved pairs of forcing runs: factor 1 against the chosen one")
+    parser.add_argument("--pressure-guess-vectors", type=int, default=CouplingSettings().pressure_guess_vectors,
+                        help="solutions kept for the pressure solves' projected initial guess "
+                             "(CouplingSettings.pressure_guess_vectors; 0: zero start)")
+    parser.add_argument("--guess-pairs", type=int, default=0,
+                        help="also time this many interleaved pairs of forcing runs: zero start against the guess")
     args = parser.parse_args()
     coupling = CouplingSettings(mobile_pressure_solve=MobilePressureSolve(args.mobile_pressure_solve),
                                 sub_grid_time_scale=args.sub_grid_time_scale,
-                                trial_divergence_factor=args.trial_divergence_factor)
+                                trial_divergence_factor=args.trial_divergence_factor,
+                                pressure_guess_vectors=args.pressure_guess_vectors)
     base = IncipientMotionCase(cells_per_diameter=args.cells_per_diameter, forcing_steps=args.steps)
     measured = {}
     for scheme in (CouplingScheme.CONSTRAINED, CouplingScheme.PAPER):
@@ -175,7 +185,12 @@ def main() -> None:
                   f"ms/step; per step {r['solves']:.2f} C-HSMAC solves, {r['outer']:.2f} outer / {r['inner']:.2f} inner "
                   f"iterations, {r['refactorizations']:.2f} refactorisations")
         if scheme is CouplingScheme.CONSTRAINED and args.trial_factor_pairs > 0:
-            _compare_trial_factor(case, args.steps, coupling, args.trial_factor_pairs)
+            _compare_pairs(case, args.steps, dataclasses.replace(coupling, trial_divergence_factor=1.0), coupling,
+                           ("trial factor 1", f"trial factor {coupling.trial_divergence_factor:g}"),
+                           args.trial_factor_pairs)
+        if scheme is CouplingScheme.CONSTRAINED and args.guess_pairs > 0:
+            _compare_pairs(case, args.steps, dataclasses.replace(coupling, pressure_guess_vectors=0), coupling,
+                           ("zero start", f"guess from {coupling.pressure_guess_vectors} solutions"), args.guess_pairs)
         if scheme is CouplingScheme.CONSTRAINED and args.phases:
             phases = forcing_steps(case, args.steps, coupling=coupling, phases=True)["phases"]
             print(f"[{scheme.value}] per-phase split, ms per step (timer on): "

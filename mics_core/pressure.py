@@ -58,6 +58,7 @@ from .kernels.linear_kernels import build_fine_stencil
 from .linear.direct import DirectPoissonSolver, SymmetricFactorization
 from .linear.hierarchy import side_codes
 from .linear.poisson import PoissonSolver
+from .linear.projected_guess import NO_GUESS, ProjectedGuess
 from .parameters import FaceInterpolation, Preconditioner, PressureSettings
 
 
@@ -284,7 +285,8 @@ def workspace_for(grid: Grid, boundaries: BoundaryConditions, preconditioner: Pr
 
 def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, grid: Grid,
             boundaries: BoundaryConditions, time_step: float, settings: PressureSettings,
-            workspace: PressureWorkspace | None = None, refresh_coefficients: bool = True) -> PressureReport:
+            workspace: PressureWorkspace | None = None, refresh_coefficients: bool = True,
+            guess: ProjectedGuess | None = None) -> PressureReport:
     """C-HSMAC (eqs. 9–11): update ``face_velocity`` and ``pressure`` in place until max|div û| < D₀.
 
     Parameters
@@ -307,6 +309,11 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
         False skips it: only for a workspace the caller owns whose last projection used this same ``beta``
         (the held-particle step of :mod:`mics_core.rigid_constraint`); the result is then bit-for-bit that of a
         refreshing call.
+    guess : ProjectedGuess, optional
+        Start every Bi-CGSTAB solve from the projection of its solution onto the span of the caller's recent
+        solutions (:mod:`mics_core.linear.projected_guess`; the basis is updated in place and, with
+        ``refresh_coefficients``, made orthonormal under the new operator first). None (default): the zero start.
+        Each solve meets the same tolerance either way; the iterates, and so the result within it, differ.
 
     Returns
     -------
@@ -316,13 +323,17 @@ def project(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.ndarray, g
     ws = workspace if workspace is not None else workspace_for(grid, boundaries, settings.preconditioner)
     s = ws.solver
     h = s.hierarchy
+    g = NO_GUESS if guess is None else guess
+    if g.vectors and g.cells != grid.cells:
+        raise ValueError(f"the projected guess holds vectors of {g.cells} cells, the grid has {grid.cells}")
     outer, inner, max_div = pk.chsmac(
         face_velocity, pressure, beta, GHOST, grid.nx, grid.ny, ws.spacing, ws.codes, float(time_step),
         float(settings.divergence_tolerance), float(settings.solver_tolerance), float(settings.tightening),
         float(settings.target_fraction), int(settings.max_outer_iterations), int(settings.max_inner_iterations),
         s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims, h.two_colour, h.neighbour, h.parent, h.slot_kind,
         h.factor, h.boundary_factor, h.weight, h.boundary_weight, h.diagonal, h.inverse, s.level_solution,
-        s.level_rhs, s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients))
+        s.level_rhs, s.work, s.rhs, ws.phi, ws.divergence, bool(refresh_coefficients), g.raw, g.counts, g.basis,
+        g.image)
     return PressureReport(int(outer), int(inner), float(max_div), bool(max_div < settings.divergence_tolerance))
 
 
@@ -376,7 +387,7 @@ def project_direct(face_velocity: np.ndarray, pressure: np.ndarray, beta: np.nda
             int(settings.max_inner_iterations), s.kind, h.singular, s.sweeps, h.level_offset, h.level_dims,
             h.two_colour, h.neighbour, h.parent, h.slot_kind, h.factor, h.boundary_factor, h.weight,
             h.boundary_weight, h.diagonal, h.inverse, s.level_solution, s.level_rhs, s.work, s.rhs, ws.phi,
-            ws.divergence, False)
+            ws.divergence, False, NO_GUESS.raw, NO_GUESS.counts, NO_GUESS.basis, NO_GUESS.image)
     return PressureReport(int(solves) + int(outer), int(inner), float(max_divergence), bool(max_divergence < tolerance))
 
 

@@ -58,7 +58,9 @@ rigid velocity U_k(x_c) = v_k + ω_k ẑ × (x_c − X_k) of the disc(s) coverin
    |Û − U| is below the tolerances of ``CouplingSettings``; a contact-held particle is solved exactly like a free one,
    its contacts supplying the reaction. The first projection of a step stops at a looser D₀ (×
    ``CouplingSettings.trial_divergence_factor``, an inexact Newton step) unless the last step accepted its first
-   trial; a step never ends on a flow that misses D₀ (docs/method.md §8b step 4).
+   trial; a step never ends on a flow that misses D₀ (docs/method.md §8b step 4). Each Bi-CGSTAB solve starts from
+   the projection of its solution onto the span of the last ``CouplingSettings.pressure_guess_vectors`` solutions
+   (Fischer 1998, :mod:`mics_core.linear.projected_guess`, docs/method.md §4.3) instead of from zero.
 5. **Geometry update without damping the fluid.** After the DEM moves the bodies, with the fluid part
    φ_c = u_c − α_c R_c kept: u_c ← α'_c R'_c + φ_c · min(1, (1 − α'_c)/(1 − α_c)) + max(0, α_c − α'_c) R_c
    (primes: new positions and velocities). A cell that stays covered the same keeps its fluid part untouched —
@@ -95,6 +97,7 @@ from .kernels import particle_kernels as _pkernels
 from .kernels import pressure_kernels as _prkernels
 from .kernels.fluid_kernels import courant_and_finite
 from .linear.direct import DirectPoissonSolver
+from .linear.projected_guess import ProjectedGuess
 from .parameters import (ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, PressureSettings,
                          SolverSettings, require_positive, require_whole_number)
 from .state import FlowState, ParticleSet
@@ -209,6 +212,11 @@ class CouplingSettings:
         and the iteration cannot stop on a flow that does not meet D₀: a trial that meets the tolerances on it is
         checked again, unchanged, once C-HSMAC has taken that flow on to D₀. So every step still ends on a flow that
         meets D₀ and a velocity within the tolerances above (an inexact Newton step, docs/method.md §8b).
+    pressure_guess_vectors : K, the solutions the ITERATIVE solve of a step with a mobile particle keeps to start
+        each Bi-CGSTAB solve from their span instead of from zero (Fischer's projection, docs/method.md §4.3,
+        :mod:`mics_core.linear.projected_guess`) [1] (whole number ≥ 0; 0: the zero start, the scheme as before).
+        Every solve still meets its tolerance and every step D₀; only the iteration count (and the result within
+        those tolerances) changes. Not used by RECYCLED_LU or by held steps.
     """
 
     max_iterations: int = 30
@@ -225,9 +233,13 @@ class CouplingSettings:
     refactor_change: float = 2.0
     sub_grid_time_scale: float | None = None
     trial_divergence_factor: float = 100.0
+    pressure_guess_vectors: int = 4
 
     def __post_init__(self) -> None:
         require_whole_number(self, "max_iterations")
+        vectors = self.pressure_guess_vectors
+        if not (isinstance(vectors, numbers.Integral) and not isinstance(vectors, bool) and vectors >= 0):
+            raise ValueError(f"CouplingSettings.pressure_guess_vectors must be a whole number ≥ 0 [1], got {vectors!r}")
         for name, unit in (("velocity_tolerance", "1"), ("force_tolerance", "1"), ("absolute_velocity_tolerance", "m/s"),
                            ("wall_friction", "1"), ("added_mass_coefficient", "1")):
             require_positive(self, name, unit, allow_zero=True)
@@ -365,6 +377,7 @@ class ConstraintWorkspace:
         # then goes to D₀ at once (CouplingSettings.trial_divergence_factor); cleared by a held step and on placing
         self.first_trial_accepted = False
         self._trial_pressure = None  # (pressure settings, coupling settings, trial_pressure_settings of the two)
+        self._pressure_guess: ProjectedGuess | None = None  # the mobile projections' recent solutions
         self.factorization: _pressure.RecycledFactorization | None = None  # MobilePressureSolve.RECYCLED_LU
         self.contact_plan: _contacts.ContactPlan | None = None
         # per-step buffers of the general step
@@ -376,6 +389,16 @@ class ConstraintWorkspace:
         self.acceleration = np.zeros((2, nx, ny))
         self.old_fraction_cells = np.zeros((nx, ny))
         self.zeros_cells = np.zeros((nx, ny))
+
+    def pressure_guess(self, cells: int, vectors: int) -> ProjectedGuess | None:
+        """The mobile projections' :class:`~mics_core.linear.projected_guess.ProjectedGuess` of ``vectors`` solutions
+        (kept from step to step; a new, empty one when the size changes); None for 0 vectors."""
+        if vectors == 0:
+            return None
+        guess = self._pressure_guess
+        if guess is None or not guess.matches(cells, vectors):
+            guess = self._pressure_guess = ProjectedGuess(cells, vectors)
+        return guess
 
     def trial_pressure(self, pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
         """:func:`trial_pressure_settings` of ``pressure`` and ``coupling``, kept while the run passes the same two
@@ -937,6 +960,7 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     if timer is not None:
         timer.lap("constraint_setup")
     trial_pressure = ws.trial_pressure(settings.pressure, coupling)
+    guess = ws.pressure_guess(grid.cells, coupling.pressure_guess_vectors) if mobile.any() else None
     updated = False  # a Broyden update was made (the first trial was not accepted)
     while True:
         iterations += 1
@@ -951,7 +975,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
                                             psettings, factorization, refresh_coefficients=iterations == 1)
         else:
             pr = _pressure.project(state.face_velocity, state.pressure, ws.beta_solve, grid, boundaries, dt,
-                                   psettings, pressure_workspace, refresh_coefficients=iterations == 1)
+                                   psettings, pressure_workspace, refresh_coefficients=iterations == 1,
+                                   guess=guess)
         if timer is not None:
             timer.lap("pressure")
         outer_total += pr.outer_iterations

@@ -426,7 +426,8 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
     ----------
     rhs : (N,) float64
     x : (N,) float64, in/out
-        Initial guess on entry, solution on exit (a zero guess skips the initial M x).
+        Initial guess on entry, solution on exit (a zero guess skips the initial M x; a guess whose residual
+        exceeds ‖rhs‖₂ is replaced by zero, so a guess never costs more iterations than none).
     tolerance : float
         Relative residual asked for.
     max_iterations : int
@@ -459,6 +460,11 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
             x[c] = 0.0
         return 0, 0.0
     norm_r = _initial_residual(rhs, x, r, n, n0, n1, neighbour, weight, diagonal)
+    if norm_r > norm_b:  # an initial guess worse than none: start from zero (r = rhs, as for a zero guess)
+        for c in range(n):
+            x[c] = 0.0
+            r[c] = rhs[c]
+        norm_r = norm_b
     if norm_r <= tolerance * norm_b:
         return 0, norm_r / norm_b
     rho = _restart(r, rhat, p, v, n)
@@ -529,6 +535,109 @@ def remove_mean(x, n):
     m /= n
     for c in range(n):
         x[c] -= m
+
+
+
+# -- projected initial guess (Fischer 1998) --------------------------------------------------------
+# ``raw`` (K, N): the last K solutions, a ring (``counts[0]`` stored, the next one goes to row ``counts[2]``);
+# ``basis`` (K, N): an M-orthonormal basis of their span under the operator of the last rebuild, newest first,
+# ``counts[1]`` rows; ``image`` = M basis.
+GUESS_DROP = 1.0e-10
+"""A stored solution whose squared M-norm falls below this fraction of its own when M-orthogonalised against the
+newer ones is (numerically) in their span and is left out of the basis."""
+
+
+@njit(cache=True)
+def _guess_dot(a, b, n):
+    """Σ a_e b_e over the first n entries in four interleaved partial sums (e mod 4), added pairwise at the end: a fixed
+    order, so the result does not depend on the machine, that the compiler can vectorise (a single running sum, as
+    :func:`_dot` keeps for Bi-CGSTAB, cannot be). About 3 × faster than :func:`_dot` at 2000 entries."""
+    a0 = a1 = a2 = a3 = 0.0
+    m = n - n % 4
+    for e in range(0, m, 4):
+        a0 += a[e] * b[e]
+        a1 += a[e + 1] * b[e + 1]
+        a2 += a[e + 2] * b[e + 2]
+        a3 += a[e + 3] * b[e + 3]
+    for e in range(m, n):
+        a0 += a[e] * b[e]
+    return (a0 + a1) + (a2 + a3)
+
+
+@njit(cache=True)
+def _guess_orthonormalize_row(basis, image, row, first, last, n):
+    """Row ``row`` of ``basis`` (``image[row]`` = M basis[row]) M-orthogonalised against rows ``first`` … ``last``−1
+    (modified Gram–Schmidt in the M inner product, the image updated alongside) and M-normalised. Returns False, the
+    row left as it is, when it is numerically in their span (:data:`GUESS_DROP`) or has no positive M-norm."""
+    v = basis[row]
+    av = image[row]
+    before = _guess_dot(v, av, n)
+    if not before > 0.0:
+        return False
+    for j in range(first, last):
+        c = _guess_dot(image[j], v, n)  # (M q_j)ᵀ v = q_jᵀ M v
+        q = basis[j]
+        aq = image[j]
+        for e in range(n):
+            v[e] -= c * q[e]
+            av[e] -= c * aq[e]
+    after = _guess_dot(v, av, n)
+    if not after > GUESS_DROP * before:
+        return False
+    scale = 1.0 / np.sqrt(after)
+    for e in range(n):
+        v[e] *= scale
+        av[e] *= scale
+    return True
+
+
+@njit(cache=True)
+def guess_rebuild(raw, counts, basis, image, n0, n1, neighbour, weight, diagonal):
+    """The M-orthonormal ``basis`` (and ``image``) of the stored solutions under the current finest-level operator M
+    (its stencil already built): newest first, each M-orthogonalised against the newer ones; a solution in the span of
+    newer ones is left out. Sets ``counts[1]``. ``counts[0]`` M applications: after β changed, the old basis is not
+    M-orthonormal in the new M, and the projection would no longer be the M-nearest vector of the span."""
+    n = n0 * n1
+    capacity = raw.shape[0]
+    rows = 0
+    for i in range(counts[0]):
+        slot = (counts[2] - 1 - i) % capacity
+        for e in range(n):
+            basis[rows, e] = raw[slot, e]
+        apply_operator(basis[rows], image[rows], 0, n0, n1, neighbour, weight, diagonal)
+        if _guess_orthonormalize_row(basis, image, rows, 0, rows, n):
+            rows += 1
+    counts[1] = rows
+
+
+@njit(cache=True)
+def guess_store(raw, counts, x, n):
+    """Store the solution ``x`` in the ring, over the oldest one when all K rows are in use. It joins the basis at
+    the next :func:`guess_rebuild` (the next operator change), not at once: a step's later solves use the basis built
+    for its first."""
+    capacity = raw.shape[0]
+    if capacity == 0:
+        return
+    slot = counts[2]
+    for e in range(n):
+        raw[slot, e] = x[e]
+    counts[2] = (slot + 1) % capacity
+    if counts[0] < capacity:
+        counts[0] += 1
+
+
+@njit(cache=True)
+def guess_initial(basis, rows, rhs, x, n):
+    """x = Σ_i (q_iᵀ rhs) q_i over the first ``rows`` rows q_i of an M-orthonormal ``basis``: the M-orthogonal
+    projection of M⁻¹ rhs onto their span, i.e. the vector of that span closest to the solution in the M-norm
+    (Fischer 1998). Zero when ``rows`` is 0."""
+    for e in range(n):
+        x[e] = 0.0
+    for i in range(rows):
+        a = _guess_dot(basis[i], rhs, n)
+        q = basis[i]
+        for e in range(n):
+            x[e] += a * q[e]
 
 
 # -- direct solve ----------------------------------------------------------------------------------

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .linear_kernels import (bicgstab, bicgstab_factored, build_fine_stencil, remove_mean, triangular_solve,
-                             update_coefficients)
+from .linear_kernels import (bicgstab, bicgstab_factored, build_fine_stencil, guess_initial, guess_rebuild,
+                             guess_store, remove_mean, triangular_solve, update_coefficients)
 
 PERIODIC, FIXED, OUTFLOW = 0, 1, 2
 
@@ -287,11 +287,20 @@ def solve_tolerance(sequence_tolerance, target_fraction, divergence_tolerance, m
 def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, divergence_tolerance,
            solver_tolerance, tightening, target_fraction, max_outer, max_inner, kind, singular, sweeps,
            level_offset, level_dims, two_colour, neighbour, parent, slot_kind, factor, boundary_factor,
-           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div, refresh=True):
+           weight, boundary_weight, diagonal, inverse, x_all, rhs_all, work, rhs, phi, div, refresh, guess_raw,
+           guess_counts, guess_basis, guess_image):
     """C-HSMAC (paper eqs. 9–11, docs/method.md §4.3), in place on ``face_velocity`` and ``pressure``.
 
-    ``refresh``: rebuild the operator on every level from ``beta`` first (default). False reuses the
+    ``refresh``: rebuild the operator on every level from ``beta`` first. False reuses the
     coefficients already in the hierarchy arrays — valid only when they were built from this same ``beta``.
+
+    ``guess_raw``, ``guess_counts``, ``guess_basis``, ``guess_image``: the projected initial guess of K solutions
+    (:class:`~mics_core.linear.projected_guess.ProjectedGuess`, docs/method.md §4.3): each solve starts from the
+    M-orthogonal projection of its solution onto the span of the stored solutions
+    (:func:`~mics_core.kernels.linear_kernels.guess_initial`) instead of from zero, and its own solution is stored
+    (:func:`~mics_core.kernels.linear_kernels.guess_store`); with ``refresh`` the basis of that span is first rebuilt
+    under the new operator (:func:`~mics_core.kernels.linear_kernels.guess_rebuild`). K = 0: every solve starts from
+    zero (the arithmetic of C-HSMAC without a guess).
 
     for k = 0, 1, …: D^k = div û^k; stop if max|D^k| < D₀; solve ∇·(β∇φ) = D^k/Δt by
     Bi-CGSTAB to the relative tolerance ε_k = min(α^k ε_φ, q D₀/max|D^k|) (:func:`solve_tolerance`; q =
@@ -308,6 +317,9 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
     if refresh:
         update_coefficients(beta, nx, ny, spacing, slot_kind, kind, singular, level_offset, neighbour, parent,
                             factor, boundary_factor, weight, boundary_weight, diagonal, inverse)
+    guessing = guess_raw.shape[0] > 0
+    if guessing and refresh:
+        guess_rebuild(guess_raw, guess_counts, guess_basis, guess_image, nx, ny, neighbour, weight, diagonal)
     outer = 0
     inner = 0
     tolerance = solver_tolerance
@@ -316,14 +328,19 @@ def chsmac(face_velocity, pressure, beta, g, nx, ny, spacing, codes, time_step, 
         max_div = projection_rhs(face_velocity, nx, ny, spacing, time_step, singular, div, rhs)
         if max_div < divergence_tolerance or outer >= max_outer:
             break
-        for c in range(n):
-            phi[c] = 0.0
-        # zero start; only the iteration count is used, so the final true residual is skipped
+        if guessing:
+            guess_initial(guess_basis, guess_counts[1], rhs, phi, n)
+        else:
+            for c in range(n):
+                phi[c] = 0.0
+        # only the iteration count is used, so the final true residual is skipped
         target = solve_tolerance(tolerance, target_fraction, divergence_tolerance, max_div)
         iterations, _ = bicgstab(rhs, phi, target, max_inner, kind, level_offset, level_dims, two_colour,
                                  neighbour, weight, diagonal, parent, inverse, x_all, rhs_all, sweeps, work, False)
         if singular:
             remove_mean(phi, n)
+        if guessing:
+            guess_store(guess_raw, guess_counts, phi, n)
         apply_correction(face_velocity, pressure, phi, beta, g, nx, ny, spacing, codes, time_step)
         outer += 1
         inner += iterations

@@ -1,0 +1,208 @@
+"""The projected initial guess of the pressure solves (Fischer 1998; :mod:`mics_core.linear.projected_guess`,
+docs/method.md §4.3): an M-orthonormal basis of the stored solutions, the M-orthogonal projection as the guess, the
+ring of the last K solutions, the fallback to a zero start, and what it does in the constrained coupling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mics_core.boundary import BoundaryConditions, Side
+from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, scene
+from mics_core.coupled_simulation import CoupledSimulation
+from mics_core.forcing import Forcing
+from mics_core.grid import Grid
+from mics_core.kernels import linear_kernels as lk
+from mics_core.linear.poisson import PoissonSolver
+from mics_core.linear.projected_guess import ProjectedGuess
+from mics_core.parameters import PressureSettings
+from mics_core.pressure import face_coefficients, project
+from mics_core.rigid_constraint import CouplingSettings
+
+CASE = IncipientMotionCase()
+
+
+def _operator(boundaries: BoundaryConditions, seed: int = 0):
+    """A 24 × 16 pressure operator M with a variable density (water holding a denser blob, ratio 2.5) and a random
+    right-hand side of zero mean when M is singular."""
+    grid = Grid(24, 16, 0.024, 0.016)
+    x, y = grid.centre_mesh()
+    rho = grid.new_scalar(1000.0)
+    grid.interior(rho)[...] = np.where((x - 0.012) ** 2 + (y - 0.007) ** 2 < 0.004 ** 2, 2500.0, 1000.0)
+    solver = PoissonSolver(grid, boundaries)
+    solver.set_coefficients(face_coefficients(rho, grid, boundaries))
+    rng = np.random.default_rng(seed)
+    return grid, solver, rng
+
+
+def _apply(solver: PoissonSolver, x: np.ndarray) -> np.ndarray:
+    h = solver.hierarchy
+    out = np.zeros(solver.grid.cells)
+    lk.apply_operator(np.ascontiguousarray(x), out, 0, solver.grid.nx, solver.grid.ny, h.neighbour, h.weight,
+                      h.diagonal)
+    return out
+
+
+def _rebuild(solver: PoissonSolver, guess: ProjectedGuess) -> None:
+    h = solver.hierarchy
+    lk.guess_rebuild(guess.raw, guess.counts, guess.basis, guess.image, solver.grid.nx, solver.grid.ny, h.neighbour,
+                     h.weight, h.diagonal)
+
+
+def _zero_mean(v: np.ndarray) -> np.ndarray:
+    return v - v.mean()
+
+
+@pytest.mark.parametrize("boundaries", [BoundaryConditions.periodic_channel(),
+                                        BoundaryConditions(Side.no_slip(), Side.outflow(), Side.no_slip(),
+                                                           Side.free_slip())], ids=["singular", "outflow"])
+def test_basis_is_m_orthonormal_and_the_guess_is_the_m_projection(boundaries):
+    """After a rebuild the basis rows are M-orthonormal (QᵀMQ = I to 1e-12) and span the stored solutions; the guess
+    x₀ for a right-hand side b satisfies the Galerkin condition Qᵀ(b − M x₀) = 0 (the M-orthogonal projection of
+    M⁻¹b onto the span, the M-nearest vector of it); a b whose solution is in the span is solved exactly by the
+    guess, and Bi-CGSTAB then needs no iteration."""
+    grid, solver, rng = _operator(boundaries)
+    n = grid.cells
+    singular = solver.singular
+    guess = ProjectedGuess(n, 4)
+    stored = [rng.standard_normal(n) for _ in range(3)]
+    if singular:
+        stored = [_zero_mean(v) for v in stored]
+    for v in stored:
+        lk.guess_store(guess.raw, guess.counts, v, n)
+    _rebuild(solver, guess)
+    assert guess.stored == 3 and guess.rank == 3
+    q = guess.basis[:3]
+    gram = q @ np.array([_apply(solver, row) for row in q]).T
+    assert np.abs(gram - np.eye(3)).max() < 1e-12
+    np.testing.assert_allclose(guess.image[:3], [_apply(solver, row) for row in q], rtol=0, atol=1e-12 * np.abs(
+        guess.image[:3]).max())
+    b = rng.standard_normal(n)
+    if singular:
+        b = _zero_mean(b)
+    x0 = np.empty(n)
+    lk.guess_initial(guess.basis, guess.rank, b, x0, n)
+    assert np.abs(q @ (b - _apply(solver, x0))).max() < 1e-12 * np.abs(b).max() * np.sqrt(n)
+    # a right-hand side whose solution is a stored vector: the guess is that vector, and no iteration is needed
+    target = 0.7 * stored[0] - 1.3 * stored[2]
+    b = _apply(solver, target)
+    lk.guess_initial(guess.basis, guess.rank, b, x0, n)
+    np.testing.assert_allclose(x0, target, rtol=0, atol=1e-9 * np.abs(target).max())
+    h = solver.hierarchy
+    iterations, _ = lk.bicgstab(b, x0, 1e-8, 50, solver.kind, h.level_offset, h.level_dims, h.two_colour,
+                                h.neighbour, h.weight, h.diagonal, h.parent, h.inverse, solver.level_solution,
+                                solver.level_rhs, solver.sweeps, solver.work, True)
+    assert iterations == 0
+
+
+def test_dependent_solutions_are_left_out_and_the_ring_keeps_the_last_k():
+    """A solution in the span of newer ones does not get a basis row; with more than K stored, the oldest is gone:
+    the guess reproduces the solutions still kept, not the overwritten one."""
+    grid, solver, rng = _operator(BoundaryConditions.periodic_channel(), seed=1)
+    n = grid.cells
+    guess = ProjectedGuess(n, 3)
+    a, b = _zero_mean(rng.standard_normal(n)), _zero_mean(rng.standard_normal(n))
+    for v in (a, b, 2.0 * a - b):  # the third is a combination of the first two
+        lk.guess_store(guess.raw, guess.counts, v, n)
+    _rebuild(solver, guess)
+    assert guess.stored == 3 and guess.rank == 2
+    vectors = [_zero_mean(rng.standard_normal(n)) for _ in range(5)]
+    guess.forget()
+    assert guess.stored == 0
+    for v in vectors:
+        lk.guess_store(guess.raw, guess.counts, v, n)
+    _rebuild(solver, guess)
+    assert guess.stored == 3 and guess.rank == 3
+    x0 = np.empty(n)
+    for k, v in enumerate(vectors):
+        lk.guess_initial(guess.basis, guess.rank, _apply(solver, v), x0, n)
+        error = np.abs(x0 - v).max() / np.abs(v).max()
+        assert (error < 1e-9) == (k >= 2), (k, error)
+
+
+def test_a_guess_worse_than_none_is_dropped():
+    """Bi-CGSTAB started from a guess whose residual exceeds ‖b‖₂ takes the zero start instead: the same iterations
+    and, bit for bit, the same solution as from zero."""
+    grid, solver, rng = _operator(BoundaryConditions.periodic_channel(), seed=2)
+    n = grid.cells
+    b = _zero_mean(rng.standard_normal(n))
+    h = solver.hierarchy
+    results = []
+    for start in (np.zeros(n), 1e3 * _zero_mean(rng.standard_normal(n))):
+        x = start.copy()
+        iterations, _ = lk.bicgstab(b, x, 1e-8, 100, solver.kind, h.level_offset, h.level_dims, h.two_colour,
+                                    h.neighbour, h.weight, h.diagonal, h.parent, h.inverse, solver.level_solution,
+                                    solver.level_rhs, solver.sweeps, solver.work, False)
+        results.append((iterations, x))
+    assert results[0][0] == results[1][0] > 0
+    assert np.array_equal(results[0][1], results[1][1])
+
+
+def test_projection_with_a_guess_meets_the_same_criterion():
+    """``pressure.project`` with a guess on a sequence of six problems — face velocities growing by 5 % per call, a
+    dense blob creeping by a twentieth of a cell per call, so that the operator stays the same until its edge crosses
+    a cell centre at the last call: each call ends below D₀ as without a guess; from the second call on (a basis of
+    the earlier solutions, rebuilt under each call's operator) Bi-CGSTAB needs fewer iterations in all; a guess of
+    another grid size is refused."""
+    grid, _, rng = _operator(BoundaryConditions.periodic_channel(), seed=3)
+    boundaries = BoundaryConditions.periodic_channel()
+    settings = PressureSettings(divergence_tolerance=1e-6)
+    x, y = grid.centre_mesh()
+    guess = ProjectedGuess(grid.cells, 4)
+    base_faces = 1e-2 * rng.standard_normal((2, grid.nx + 1, grid.ny + 1))
+    base_faces[0][-1] = base_faces[0][0]  # periodic along x
+    base_faces[1][:, [0, -1]] = 0.0  # walls
+    counts = {True: [], False: []}
+    for k in range(6):
+        rho = grid.new_scalar(1000.0)
+        centre = 0.008 + 0.00005 * k  # the blob moves by a twentieth of a cell per call
+        grid.interior(rho)[...] = np.where((x - centre) ** 2 + (y - 0.007) ** 2 < 0.004 ** 2, 2500.0, 1000.0)
+        beta = face_coefficients(rho, grid, boundaries)
+        faces = base_faces * (1.0 + 0.05 * k)
+        for with_guess in (False, True):
+            u = faces.copy()
+            p = grid.new_scalar(0.0)
+            report = project(u, p, beta, grid, boundaries, 1e-3, settings, guess=guess if with_guess else None)
+            assert report.converged and report.max_divergence < settings.divergence_tolerance
+            counts[with_guess].append(report.inner_iterations)
+    assert sum(counts[True][1:]) < 0.8 * sum(counts[False][1:]), counts
+    with pytest.raises(ValueError, match="cells"):
+        project(base_faces.copy(), grid.new_scalar(0.0), beta, grid, boundaries, 1e-3, settings,
+                guess=ProjectedGuess(grid.cells + 1, 2))
+
+
+@pytest.mark.parametrize("vectors", [-1, 1.5, True, "4"])
+def test_vector_counts_are_checked(vectors):
+    with pytest.raises(ValueError, match="pressure_guess_vectors"):
+        CouplingSettings(pressure_guess_vectors=vectors)
+    with pytest.raises(ValueError, match="whole number"):
+        ProjectedGuess(10, vectors)
+
+
+def _forced(vectors: int, steps: int):
+    simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(pressure_guess_vectors=vectors)))
+    simulation.run(steps=400, phase="settling")
+    simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
+    return simulation, [simulation.advance() for _ in range(steps)]
+
+
+def test_the_guess_saves_iterations_in_the_coupled_step():
+    """150 forcing steps of the paper's case (8 cells per d, past the onset): with the default guess every step still
+    ends below D₀ with a converged body-velocity iteration, the Bi-CGSTAB iterations fall by at least a quarter
+    against the zero start, and the grain's velocity and R ω agree with it to 1e-5 of its speed, well inside the
+    iteration's velocity tolerance (measured values: docs/validation.md §7.8)."""
+    vectors = CouplingSettings().pressure_guess_vectors
+    assert vectors > 0
+    zero, zero_reports = _forced(0, 150)
+    guessed, guessed_reports = _forced(vectors, 150)
+    for report in guessed_reports:
+        assert report.fluid.pressure_converged and report.fluid.max_divergence < CASE.pressure.divergence_tolerance
+        assert report.constraint.converged
+    inner = [sum(r.fluid.inner_iterations for r in reports) for reports in (zero_reports, guessed_reports)]
+    assert inner[1] < 0.75 * inner[0], inner
+    k = ~zero.particles.fixed
+    speed = np.abs(zero.particles.velocity[k]).max()
+    assert np.abs(guessed.particles.velocity[k] - zero.particles.velocity[k]).max() < 1e-5 * speed
+    radius = zero.particles.radius[k]
+    assert np.abs(radius * (guessed.particles.angular_velocity[k] - zero.particles.angular_velocity[k])).max() \
+        < 1e-5 * speed
