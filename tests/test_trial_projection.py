@@ -13,7 +13,7 @@ from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop,
 from mics_core.coupled_simulation import CoupledSimulation
 from mics_core.forcing import Forcing
 from mics_core.parameters import PressureSettings
-from mics_core.rigid_constraint import CouplingSettings, trial_pressure_settings
+from mics_core.rigid_constraint import CouplingSettings, MobilePressureSolve, trial_pressure_settings
 
 CASE = IncipientMotionCase()
 
@@ -83,3 +83,26 @@ def test_trial_settings_only_when_the_iteration_can_go_on():
 def test_trial_divergence_factor_is_checked(factor):
     with pytest.raises(ValueError, match="trial_divergence_factor"):
         CouplingSettings(trial_divergence_factor=factor)
+
+
+def test_recycled_factorisation_path_also_ends_on_d0():
+    """``MobilePressureSolve.RECYCLED_LU`` shares the body-velocity iteration, the inexact first projection included,
+    but solves with its own C-HSMAC (Bi-CGSTAB preconditioned by recycled LDLᵀ factors): over 100 forcing steps of
+    the paper's case every step still ends below D₀ with a converged iteration, and the grain moves as with the
+    default solve to 1e-4 of its speed (both solves meet the same D₀; their iterates differ)."""
+    runs = {}
+    for solve in (MobilePressureSolve.ITERATIVE, MobilePressureSolve.RECYCLED_LU):
+        simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(mobile_pressure_solve=solve)))
+        simulation.run(steps=400, phase="settling")
+        simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
+        reports = [simulation.advance() for _ in range(100)]
+        runs[solve] = simulation
+    for report in reports:
+        assert report.fluid.pressure_converged and report.fluid.max_divergence < CASE.pressure.divergence_tolerance
+        assert report.constraint.converged
+    assert simulation.workspace.constraint.factorization.factorizations > 0
+    iterative, recycled = runs[MobilePressureSolve.ITERATIVE], runs[MobilePressureSolve.RECYCLED_LU]
+    k = ~iterative.particles.fixed
+    speed = np.abs(iterative.particles.velocity[k]).max()
+    assert speed > 0.0
+    assert np.abs(recycled.particles.velocity[k] - iterative.particles.velocity[k]).max() < 1e-4 * speed
