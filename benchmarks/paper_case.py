@@ -157,6 +157,8 @@ def main() -> None:
     parser.add_argument("--guess-pairs", type=int, default=0,
                         help="also time this many interleaved pairs of forcing runs: zero start against the guess")
     args = parser.parse_args()
+    if args.guess_pairs > 0 and args.pressure_guess_vectors == 0:
+        parser.error("--guess-pairs compares the zero start with a guess: give --pressure-guess-vectors ≥ 1")
     coupling = CouplingSettings(mobile_pressure_solve=MobilePressureSolve(args.mobile_pressure_solve),
                                 sub_grid_time_scale=args.sub_grid_time_scale,
                                 trial_divergence_factor=args.trial_divergence_factor,

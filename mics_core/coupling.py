@@ -186,6 +186,7 @@ def place_particles(state: FlowState, particles: ParticleSet, fluid: FluidProper
     ws.constraint.forget_swept_exchange()  # the particles were placed, not moved by a step
     ws.constraint.forget_face_memory()
     ws.constraint.first_trial_accepted = False  # no last step to judge the first trial by
+    ws.constraint.forget_pressure_guess()  # nor solutions of this geometry to start the solves from
     _particles.update_mixture_properties(ws.coverage, particles, fluid, state.density, state.viscosity)
     ws.fluid.ghosts.scalar.fill(state.density)
     ws.fluid.ghosts.scalar.fill(state.viscosity)

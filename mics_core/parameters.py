@@ -236,14 +236,14 @@ def require_positive(settings, name: str, unit: str, allow_zero: bool = False, a
                          f"got {value!r}")
 
 
-def require_whole_number(settings, name: str, allow_none: bool = False) -> None:
-    """Raise a ValueError naming ``type(settings).name`` unless that field is a whole number ≥ 1 (not a bool; None
-    too with ``allow_none``): an iteration or sub-step count."""
+def require_whole_number(settings, name: str, allow_none: bool = False, minimum: int = 1) -> None:
+    """Raise a ValueError naming ``type(settings).name`` unless that field is a whole number ≥ ``minimum`` (default
+    1; not a bool; None too with ``allow_none``): an iteration, sub-step or vector count."""
     value = getattr(settings, name)
     if allow_none and value is None:
         return
-    if not (isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 1):
-        raise ValueError(f"{type(settings).__name__}.{name} must be a whole number ≥ 1"
+    if not (isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= minimum):
+        raise ValueError(f"{type(settings).__name__}.{name} must be a whole number ≥ {minimum}"
                          f"{' or None' if allow_none else ''}, got {value!r}")
 
 

@@ -106,7 +106,7 @@ def face_coefficients(density: np.ndarray, grid: Grid, boundaries: BoundaryCondi
     return out
 
 
-_LAST_INLETS: list = [None, None]  # (boundaries, arrays) of the last call: asked every step by the constrained step
+_LAST_INLETS: list = [(None, None)]  # [(boundaries, arrays)] of the last call: asked every step by the constrained step
 
 
 def inlet_arrays(boundaries: BoundaryConditions) -> tuple[np.ndarray, np.ndarray]:
@@ -115,8 +115,9 @@ def inlet_arrays(boundaries: BoundaryConditions) -> tuple[np.ndarray, np.ndarray
 
     The arrays of the last call are returned again for the same (frozen) ``boundaries`` object, as
     :func:`~mics_core.linear.hierarchy.side_codes` does; callers must not modify them."""
-    if boundaries is _LAST_INLETS[0]:
-        return _LAST_INLETS[1]
+    last, arrays = _LAST_INLETS[0]
+    if boundaries is last:
+        return arrays
     speed = np.zeros((2, 2))
     parabolic = np.zeros((2, 2), dtype=np.bool_)
     for axis in (0, 1):
@@ -125,7 +126,7 @@ def inlet_arrays(boundaries: BoundaryConditions) -> tuple[np.ndarray, np.ndarray
             if side.kind is BoundaryKind.INLET:
                 speed[axis, high] = side.inlet_velocity
                 parabolic[axis, high] = side.inlet_profile is InletProfile.PARABOLIC
-    _LAST_INLETS[0], _LAST_INLETS[1] = boundaries, (speed, parabolic)
+    _LAST_INLETS[0] = (boundaries, (speed, parabolic))
     return speed, parabolic
 
 

@@ -237,9 +237,7 @@ class CouplingSettings:
 
     def __post_init__(self) -> None:
         require_whole_number(self, "max_iterations")
-        vectors = self.pressure_guess_vectors
-        if not (isinstance(vectors, numbers.Integral) and not isinstance(vectors, bool) and vectors >= 0):
-            raise ValueError(f"CouplingSettings.pressure_guess_vectors must be a whole number ≥ 0 [1], got {vectors!r}")
+        require_whole_number(self, "pressure_guess_vectors", minimum=0)
         for name, unit in (("velocity_tolerance", "1"), ("force_tolerance", "1"), ("absolute_velocity_tolerance", "m/s"),
                            ("wall_friction", "1"), ("added_mass_coefficient", "1")):
             require_positive(self, name, unit, allow_zero=True)
@@ -259,6 +257,7 @@ class CouplingSettings:
 DEFAULT_COUPLING_SETTINGS = CouplingSettings()
 """The defaults, one frozen instance: what a run without its own settings uses (the run loop passes the same object
 every step, so the settings derived from it are kept, :meth:`ConstraintWorkspace.trial_pressure`)."""
+
 
 def trial_pressure_settings(pressure: PressureSettings, coupling: CouplingSettings) -> PressureSettings | None:
     """The pressure settings of the body-velocity iteration's first projection: ``pressure`` with D₀ multiplied by
@@ -392,8 +391,10 @@ class ConstraintWorkspace:
 
     def pressure_guess(self, cells: int, vectors: int) -> ProjectedGuess | None:
         """The mobile projections' :class:`~mics_core.linear.projected_guess.ProjectedGuess` of ``vectors`` solutions
-        (kept from step to step; a new, empty one when the size changes); None for 0 vectors."""
+        (kept from step to step; a new, empty one when the size changes); None for 0 vectors, which also drops the
+        kept one."""
         if vectors == 0:
+            self._pressure_guess = None
             return None
         guess = self._pressure_guess
         if guess is None or not guess.matches(cells, vectors):
@@ -407,6 +408,12 @@ class ConstraintWorkspace:
         if kept is None or kept[0] is not pressure or kept[1] is not coupling:
             kept = self._trial_pressure = (pressure, coupling, trial_pressure_settings(pressure, coupling))
         return kept[2]
+
+    def forget_pressure_guess(self) -> None:
+        """Drop the mobile projections' stored solutions (after particles are placed by hand: the next solves start
+        from zero rather than from a guess of the old geometry's history)."""
+        if self._pressure_guess is not None:
+            self._pressure_guess.forget()
 
     def forget_swept_exchange(self) -> None:
         """Drop the pending swept-cell exchange (after particles are placed by hand rather than moved by a step)."""
@@ -960,7 +967,8 @@ def constrained_step(state: FlowState, particles: ParticleSet, contact_state: _c
     if timer is not None:
         timer.lap("constraint_setup")
     trial_pressure = ws.trial_pressure(settings.pressure, coupling)
-    guess = ws.pressure_guess(grid.cells, coupling.pressure_guess_vectors) if mobile.any() else None
+    guess = (ws.pressure_guess(grid.cells, coupling.pressure_guess_vectors)
+             if mobile.any() and factorization is None else None)  # RECYCLED_LU solves without it
     updated = False  # a Broyden update was made (the first trial was not accepted)
     while True:
         iterations += 1

@@ -173,9 +173,10 @@ MAX_CASE_MEMORY = 4 * 2**30
 MAX_CELL_STEPS = 1.0e12
 """Largest estimated total work of a study without ``--force`` [cell-steps] (Σ cells × steps)."""
 
-BYTES_PER_CELL = 8 * 48
-"""Memory estimate per grid cell [bytes]: ≈ 48 float64 arrays of the grid's size (flow state with
-ghosts, face velocities, workspaces of the step, the pressure solver and its multigrid levels)."""
+BYTES_PER_CELL = 8 * 60
+"""Memory estimate per grid cell [bytes]: ≈ 60 float64 arrays of the grid's size (flow state with
+ghosts, face velocities, workspaces of the step, the pressure solver and its multigrid levels, and the 3 × 4 rows
+of the moving-body solves' projected initial guess, ``CouplingSettings.pressure_guess_vectors``)."""
 
 
 @dataclass(frozen=True)

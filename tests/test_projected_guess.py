@@ -138,37 +138,68 @@ def test_a_guess_worse_than_none_is_dropped():
     assert np.array_equal(results[0][1], results[1][1])
 
 
+def _sequence_problem(grid: Grid, boundaries: BoundaryConditions, k: int, base_faces: np.ndarray,
+                      perturbation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Call k of a slowly changing sequence: a dense blob whose density grows by 1 % per call (so β, and the operator,
+    change at every call) and face velocities that grow by 5 % per call plus a different small perturbation each
+    time (so no right-hand side is a multiple of an earlier one)."""
+    x, y = grid.centre_mesh()
+    rho = grid.new_scalar(1000.0)
+    grid.interior(rho)[...] = np.where((x - 0.008) ** 2 + (y - 0.007) ** 2 < 0.004 ** 2, 2500.0 * (1.0 + 0.01 * k),
+                                       1000.0)
+    faces = base_faces * (1.0 + 0.05 * k) + 0.05 * np.sin(k + 1.0) * perturbation
+    return face_coefficients(rho, grid, boundaries), faces
+
+
+def _sequence_faces(grid: Grid, rng) -> np.ndarray:
+    faces = 1e-2 * rng.standard_normal((2, grid.nx + 1, grid.ny + 1))
+    faces[0][-1] = faces[0][0]  # periodic along x
+    faces[1][:, [0, -1]] = 0.0  # walls
+    return faces
+
+
 def test_projection_with_a_guess_meets_the_same_criterion():
-    """``pressure.project`` with a guess on a sequence of six problems — face velocities growing by 5 % per call, a
-    dense blob creeping by a twentieth of a cell per call, so that the operator stays the same until its edge crosses
-    a cell centre at the last call: each call ends below D₀ as without a guess; from the second call on (a basis of
-    the earlier solutions, rebuilt under each call's operator) Bi-CGSTAB needs fewer iterations in all; a guess of
-    another grid size is refused."""
+    """``pressure.project`` on a sequence of six slowly changing problems (:func:`_sequence_problem`: the operator
+    and the right-hand side change at every call): with a guess each call ends below D₀ as without one, and every
+    call after the first (a basis of the earlier solutions, rebuilt under that call's operator) needs fewer Bi-CGSTAB
+    iterations than from zero; a guess of another grid size is refused."""
     grid, _, rng = _operator(BoundaryConditions.periodic_channel(), seed=3)
     boundaries = BoundaryConditions.periodic_channel()
     settings = PressureSettings(divergence_tolerance=1e-6)
-    x, y = grid.centre_mesh()
     guess = ProjectedGuess(grid.cells, 4)
-    base_faces = 1e-2 * rng.standard_normal((2, grid.nx + 1, grid.ny + 1))
-    base_faces[0][-1] = base_faces[0][0]  # periodic along x
-    base_faces[1][:, [0, -1]] = 0.0  # walls
+    base_faces, perturbation = _sequence_faces(grid, rng), _sequence_faces(grid, rng)
     counts = {True: [], False: []}
     for k in range(6):
-        rho = grid.new_scalar(1000.0)
-        centre = 0.008 + 0.00005 * k  # the blob moves by a twentieth of a cell per call
-        grid.interior(rho)[...] = np.where((x - centre) ** 2 + (y - 0.007) ** 2 < 0.004 ** 2, 2500.0, 1000.0)
-        beta = face_coefficients(rho, grid, boundaries)
-        faces = base_faces * (1.0 + 0.05 * k)
+        beta, faces = _sequence_problem(grid, boundaries, k, base_faces, perturbation)
         for with_guess in (False, True):
             u = faces.copy()
             p = grid.new_scalar(0.0)
             report = project(u, p, beta, grid, boundaries, 1e-3, settings, guess=guess if with_guess else None)
             assert report.converged and report.max_divergence < settings.divergence_tolerance
             counts[with_guess].append(report.inner_iterations)
-    assert sum(counts[True][1:]) < 0.8 * sum(counts[False][1:]), counts
+    assert counts[True][0] == counts[False][0]  # nothing stored yet: the zero start
+    assert all(g < z for g, z in zip(counts[True][1:], counts[False][1:])), counts
     with pytest.raises(ValueError, match="cells"):
         project(base_faces.copy(), grid.new_scalar(0.0), beta, grid, boundaries, 1e-3, settings,
                 guess=ProjectedGuess(grid.cells + 1, 2))
+
+
+def test_no_guess_and_an_empty_one_are_the_zero_start_bit_for_bit():
+    """``guess=None``, a guess of no vectors, and a first call with nothing stored give the same face velocities and
+    pressure to the last bit (the zero start; ``CouplingSettings.pressure_guess_vectors`` = 0 is the scheme without
+    a guess)."""
+    grid, _, rng = _operator(BoundaryConditions.periodic_channel(), seed=4)
+    boundaries = BoundaryConditions.periodic_channel()
+    settings = PressureSettings(divergence_tolerance=1e-6)
+    beta, faces = _sequence_problem(grid, boundaries, 0, _sequence_faces(grid, rng), _sequence_faces(grid, rng))
+    results = []
+    for guess in (None, ProjectedGuess(grid.cells, 0), ProjectedGuess(grid.cells, 4)):
+        u = faces.copy()
+        p = grid.new_scalar(0.0)
+        project(u, p, beta, grid, boundaries, 1e-3, settings, guess=guess)
+        results.append((u, p))
+    for u, p in results[1:]:
+        assert np.array_equal(u, results[0][0]) and np.array_equal(p, results[0][1])
 
 
 @pytest.mark.parametrize("vectors", [-1, 1.5, True, "4"])
@@ -188,9 +219,9 @@ def _forced(vectors: int, steps: int):
 
 def test_the_guess_saves_iterations_in_the_coupled_step():
     """150 forcing steps of the paper's case (8 cells per d, past the onset): with the default guess every step still
-    ends below D₀ with a converged body-velocity iteration, the Bi-CGSTAB iterations fall by at least a quarter
-    against the zero start, and the grain's velocity and R ω agree with it to 1e-5 of its speed, well inside the
-    iteration's velocity tolerance (measured values: docs/validation.md §7.8)."""
+    ends below D₀ with a converged body-velocity iteration, the Bi-CGSTAB iterations fall by at least 45 % against
+    the zero start, and the grain's velocity and R ω agree with it to 1e-5 of its speed, well inside the iteration's
+    velocity tolerance (the 2000-step counts: docs/validation.md §7.8)."""
     vectors = CouplingSettings().pressure_guess_vectors
     assert vectors > 0
     zero, zero_reports = _forced(0, 150)
@@ -199,7 +230,7 @@ def test_the_guess_saves_iterations_in_the_coupled_step():
         assert report.fluid.pressure_converged and report.fluid.max_divergence < CASE.pressure.divergence_tolerance
         assert report.constraint.converged
     inner = [sum(r.fluid.inner_iterations for r in reports) for reports in (zero_reports, guessed_reports)]
-    assert inner[1] < 0.75 * inner[0], inner
+    assert inner[1] < 0.55 * inner[0], inner
     k = ~zero.particles.fixed
     speed = np.abs(zero.particles.velocity[k]).max()
     assert np.abs(guessed.particles.velocity[k] - zero.particles.velocity[k]).max() < 1e-5 * speed

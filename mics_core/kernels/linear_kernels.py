@@ -38,6 +38,15 @@ Multigrid [choice] (a fixed linear preconditioner, so that Bi-CGSTAB sees one op
     coarsest operator (no Dirichlet face anywhere) is regularised by s 11ᵀ, which returns the
     zero-sum solution for the zero-sum right-hand sides that reach it.
 
+Projected initial guess (Fischer 1998, :mod:`mics_core.linear.projected_guess`): with the last K solutions stored,
+a basis q_1 … q_m of their span that is M-orthonormal (q_iᵀ M q_j = δ_ij) under the current operator, rebuilt by
+modified Gram–Schmidt in the M inner product whenever M changes, gives the start
+
+    φ₀ = Σ_i (q_iᵀ b) q_i ,
+
+the M-orthogonal projection of M⁻¹ b onto the span (``guess_rebuild``, ``guess_store``, ``guess_initial``).
+Bi-CGSTAB does not use a start whose residual exceeds ‖b‖₂.
+
 Kernels import nothing from mics_core; they take arrays and scalars only.
 """
 
@@ -427,7 +436,7 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
     rhs : (N,) float64
     x : (N,) float64, in/out
         Initial guess on entry, solution on exit (a zero guess skips the initial M x; a guess whose residual
-        exceeds ‖rhs‖₂ is replaced by zero, so a guess never costs more iterations than none).
+        exceeds ‖rhs‖₂, or is NaN, is not used: the solve starts from zero instead).
     tolerance : float
         Relative residual asked for.
     max_iterations : int
@@ -460,7 +469,7 @@ def bicgstab(rhs, x, tolerance, max_iterations, kind, level_offset, level_dims, 
             x[c] = 0.0
         return 0, 0.0
     norm_r = _initial_residual(rhs, x, r, n, n0, n1, neighbour, weight, diagonal)
-    if norm_r > norm_b:  # an initial guess worse than none: start from zero (r = rhs, as for a zero guess)
+    if not norm_r <= norm_b:  # a guess with a larger (or NaN) residual than zero's: start from zero (r = rhs)
         for c in range(n):
             x[c] = 0.0
             r[c] = rhs[c]
@@ -537,7 +546,6 @@ def remove_mean(x, n):
         x[c] -= m
 
 
-
 # -- projected initial guess (Fischer 1998) --------------------------------------------------------
 # ``raw`` (K, N): the last K solutions, a ring (``counts[0]`` stored, the next one goes to row ``counts[2]``);
 # ``basis`` (K, N): an M-orthonormal basis of their span under the operator of the last rebuild, newest first,
@@ -551,7 +559,7 @@ newer ones is (numerically) in their span and is left out of the basis."""
 def _guess_dot(a, b, n):
     """Σ a_e b_e over the first n entries in four interleaved partial sums (e mod 4), added pairwise at the end: a fixed
     order, so the result does not depend on the machine, that the compiler can vectorise (a single running sum, as
-    :func:`_dot` keeps for Bi-CGSTAB, cannot be). About 3 × faster than :func:`_dot` at 2000 entries."""
+    :func:`_dot` keeps for Bi-CGSTAB, cannot be)."""
     a0 = a1 = a2 = a3 = 0.0
     m = n - n % 4
     for e in range(0, m, 4):

@@ -114,7 +114,8 @@ class PoissonSolver:
         rhs : (nx, ny) array
             b [units of φ / (m² · m³/kg)].
         solution : (nx, ny) array, optional
-            Initial guess; overwritten with φ. A new zero-start array when omitted.
+            Initial guess; overwritten with φ. A new zero-start array when omitted. A guess whose residual exceeds
+            the right-hand side's norm is not used (the solve starts from zero).
         tolerance : float
             Relative residual ‖b − Mφ‖₂/‖b‖₂ (finite-volume form).
         max_iterations : int

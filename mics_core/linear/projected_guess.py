@@ -10,8 +10,8 @@ M-orthonormal basis q_1 … q_m of their span (q_iᵀ M q_j = δ_ij, m ≤ K) an
 
 the M-orthogonal projection of the solution M⁻¹ b onto that span — the vector of the span nearest to it in the
 M-norm, found without solving anything. Bi-CGSTAB then solves for the rest to the same tolerance relative to ‖b‖₂, so
-the result meets the same criterion as from a zero start; the solve only needs fewer iterations (a guess whose
-residual exceeds ‖b‖₂ is dropped for the zero start). Each new solution is stored, over the oldest when K are kept.
+the result meets the same criterion as from a zero start; only the iteration count changes (a guess whose residual
+exceeds ‖b‖₂ is not used: the solve starts from zero). Each new solution is stored, over the oldest when K are kept.
 When M changes (β follows the particles, once per step) the basis is rebuilt from the stored solutions under the new
 M before the next solve — newest first, each M-orthogonalised against the newer ones by modified Gram–Schmidt, K
 operator applications — which keeps the projection exact for the current operator; the solutions of a step's later
