@@ -103,3 +103,25 @@ def pinned(request):
         for name, (old, new) in sorted(store.changed.items()):
             change = f" ({new / old - 1:+.3g} relative)" if old else ""
             print(f"pinned {name}: {old} → {new}{change}")
+
+
+def _paper_case_run(coupling, steps: int, forced: bool = True):
+    """The paper's incipient-motion case at 8 cells per d with the constrained coupling's ``coupling`` settings
+    (:class:`~mics_core.rigid_constraint.CouplingSettings`): 400 settling steps, then ``steps`` steps of the real run
+    loop under the case's ΔP (``forced``) or in still water. Returns (simulation, the reports of those steps)."""
+    from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, scene
+    from mics_core.coupled_simulation import CoupledSimulation
+    from mics_core.forcing import Forcing
+
+    case = IncipientMotionCase()
+    simulation = CoupledSimulation(scene(case).with_changes(coupling=coupling))
+    simulation.run(steps=400, phase="settling")
+    if forced:
+        simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(case))
+    return simulation, [simulation.advance() for _ in range(steps)]
+
+
+@pytest.fixture
+def paper_case_run():
+    """:func:`_paper_case_run`: the settled paper's case, then a number of steps with given coupling settings."""
+    return _paper_case_run

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 
 from mics_core.boundary import BoundaryConditions, Side
-from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, scene
-from mics_core.coupled_simulation import CoupledSimulation
-from mics_core.forcing import Forcing
+from mics_core.cases.incipient_motion import IncipientMotionCase
 from mics_core.grid import Grid
 from mics_core.kernels import linear_kernels as lk
 from mics_core.linear.poisson import PoissonSolver
@@ -210,22 +208,15 @@ def test_vector_counts_are_checked(vectors):
         ProjectedGuess(10, vectors)
 
 
-def _forced(vectors: int, steps: int):
-    simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(pressure_guess_vectors=vectors)))
-    simulation.run(steps=400, phase="settling")
-    simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
-    return simulation, [simulation.advance() for _ in range(steps)]
-
-
-def test_the_guess_saves_iterations_in_the_coupled_step():
+def test_the_guess_saves_iterations_in_the_coupled_step(paper_case_run):
     """150 forcing steps of the paper's case (8 cells per d, past the onset): with the default guess every step still
     ends below D₀ with a converged body-velocity iteration, the Bi-CGSTAB iterations fall by at least 45 % against
     the zero start, and the grain's velocity and R ω agree with it to 1e-5 of its speed, well inside the iteration's
     velocity tolerance (the 2000-step counts: docs/validation.md §7.8)."""
     vectors = CouplingSettings().pressure_guess_vectors
     assert vectors > 0
-    zero, zero_reports = _forced(0, 150)
-    guessed, guessed_reports = _forced(vectors, 150)
+    zero, zero_reports = paper_case_run(CouplingSettings(pressure_guess_vectors=0), 150)
+    guessed, guessed_reports = paper_case_run(CouplingSettings(pressure_guess_vectors=vectors), 150)
     for report in guessed_reports:
         assert report.fluid.pressure_converged and report.fluid.max_divergence < CASE.pressure.divergence_tolerance
         assert report.constraint.converged

@@ -9,33 +9,21 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop, scene
-from mics_core.coupled_simulation import CoupledSimulation
-from mics_core.forcing import Forcing
+from mics_core.cases.incipient_motion import IncipientMotionCase
 from mics_core.parameters import PressureSettings
 from mics_core.rigid_constraint import CouplingSettings, MobilePressureSolve, trial_pressure_settings
 
 CASE = IncipientMotionCase()
 
 
-def _forced_run(factor: float, steps: int) -> tuple[CoupledSimulation, list]:
-    """The paper's case at 8 cells per d: 400 settling steps, then ``steps`` steps under its ΔP, with the given
-    trial factor throughout; returns the simulation and the forcing steps' reports."""
-    simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(trial_divergence_factor=factor)))
-    simulation.run(steps=400, phase="settling")
-    simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
-    reports = [simulation.advance() for _ in range(steps)]
-    return simulation, reports
-
-
-def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
+def test_inexact_first_projection_saves_iterations_and_ends_on_d0(paper_case_run):
     """150 forcing steps (0.94 √(d/g), past the onset C1 = 0.89 √(d/g)): with the default factor 100 every step's
     last projection meets D₀ and the body-velocity iteration converges; the Bi-CGSTAB iterations fall by at least a
     tenth; the grain's velocity and R ω agree with factor 1 (every projection to D₀) to 1e-5 of its speed — a
     regression bound well inside the iteration's own velocity tolerance, 1e-3 of the step's velocity change (the
     measured values: docs/validation.md §7.8)."""
-    exact, exact_reports = _forced_run(1.0, 150)
-    inexact, inexact_reports = _forced_run(CouplingSettings().trial_divergence_factor, 150)
+    exact, exact_reports = paper_case_run(CouplingSettings(trial_divergence_factor=1.0), 150)
+    inexact, inexact_reports = paper_case_run(CouplingSettings(), 150)
     tolerance = CASE.pressure.divergence_tolerance
     for report in inexact_reports:
         assert report.fluid.pressure_converged and report.fluid.max_divergence < tolerance
@@ -50,7 +38,7 @@ def test_inexact_first_projection_saves_iterations_and_ends_on_d0():
         < 1e-5 * speed
 
 
-def test_a_step_never_ends_short_of_d0():
+def test_a_step_never_ends_short_of_d0(paper_case_run):
     """The settled grain resting in still water, where the first trial often meets the tolerances already (with every
     projection to D₀ at least 10 of 40 steps stop after one iteration: the control). With a first projection to
     1e4 D₀ — so far short of D₀ that such a trial cannot be accepted on it — every step still ends below D₀: a trial
@@ -59,10 +47,7 @@ def test_a_step_never_ends_short_of_d0():
     projection then goes to D₀ at once, so single-iteration steps remain."""
     runs = {}
     for factor in (1.0, 1.0e4):
-        simulation = CoupledSimulation(scene(CASE).with_changes(
-            coupling=CouplingSettings(trial_divergence_factor=factor)))
-        simulation.run(steps=400, phase="settling")
-        runs[factor] = [simulation.advance() for _ in range(40)]
+        _, runs[factor] = paper_case_run(CouplingSettings(trial_divergence_factor=factor), 40, forced=False)
     assert sum(r.constraint.iterations == 1 for r in runs[1.0]) >= 10
     for report in runs[1.0e4]:
         assert report.constraint.converged
@@ -85,17 +70,14 @@ def test_trial_divergence_factor_is_checked(factor):
         CouplingSettings(trial_divergence_factor=factor)
 
 
-def test_recycled_factorisation_path_also_ends_on_d0():
+def test_recycled_factorisation_path_also_ends_on_d0(paper_case_run):
     """``MobilePressureSolve.RECYCLED_LU`` shares the body-velocity iteration, the inexact first projection included,
     but solves with its own C-HSMAC (Bi-CGSTAB preconditioned by recycled LDLᵀ factors): over 100 forcing steps of
     the paper's case every step still ends below D₀ with a converged iteration, and the grain moves as with the
     default solve to 1e-4 of its speed (both solves meet the same D₀; their iterates differ)."""
     runs = {}
     for solve in (MobilePressureSolve.ITERATIVE, MobilePressureSolve.RECYCLED_LU):
-        simulation = CoupledSimulation(scene(CASE).with_changes(coupling=CouplingSettings(mobile_pressure_solve=solve)))
-        simulation.run(steps=400, phase="settling")
-        simulation.forcing = Forcing.constant_pressure_drop(pressure_drop(CASE))
-        reports = [simulation.advance() for _ in range(100)]
+        simulation, reports = paper_case_run(CouplingSettings(mobile_pressure_solve=solve), 100)
         runs[solve] = simulation
     for report in reports:
         assert report.fluid.pressure_converged and report.fluid.max_divergence < CASE.pressure.divergence_tolerance

@@ -24,9 +24,9 @@ the M inner product is positive on their span. The kernels are in :mod:`mics_cor
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
+
+from ..parameters import require_whole_number
 
 
 class ProjectedGuess:
@@ -40,10 +40,9 @@ class ProjectedGuess:
     """
 
     def __init__(self, cells: int, vectors: int) -> None:
-        if not (isinstance(vectors, numbers.Integral) and not isinstance(vectors, bool) and vectors >= 0):
-            raise ValueError(f"ProjectedGuess needs a whole number of vectors ≥ 0, got {vectors!r}")
+        self.vectors = vectors
+        require_whole_number(self, "vectors", minimum=0)
         self.cells = int(cells)
-        self.vectors = int(vectors)
         self.raw = np.zeros((self.vectors, self.cells))
         self.basis = np.zeros((self.vectors, self.cells))
         self.image = np.zeros((self.vectors, self.cells))
