@@ -206,9 +206,15 @@ class ContactList:
         t = np.stack([-self.normal[:, 1], self.normal[:, 0]], axis=1)
         return -self.normal_force[:, None] * self.normal + self.tangential_force[:, None] * t
 
-    def _rows(self, i: int, j: int) -> np.ndarray:
+    def _row(self, i: int, j: int) -> int | None:
+        """The first row of the active contact between i and j, or None (a per-step look-up on a short list: plain
+        Python on the list's values instead of four array operations)."""
         a, b = (i, j) if (j < 0 or i < j) else (j, i)
-        return np.flatnonzero((self.first == a) & (self.second == b) & self.active)
+        for row, (first, second, status) in enumerate(zip(self.first.tolist(), self.second.tolist(),
+                                                          self.status.tolist())):
+            if first == a and second == b and status == ACTIVE:
+                return row
+        return None
 
     def partners(self, i: int) -> list[int]:
         """Partners (particle ids, or negative wall ids) in active contact with particle i."""
@@ -227,27 +233,28 @@ class ContactList:
 
     def normal_force_between(self, i: int, j: int) -> float:
         """f_n [N/m] between i and j (j < 0: a wall); 0 if they are not in active contact."""
-        rows = self._rows(i, j)
-        return float(self.normal_force[rows[0]]) if rows.size else 0.0
+        row = self._row(i, j)
+        return 0.0 if row is None else float(self.normal_force[row])
 
     def normal_force_with(self, i: int, partners: np.ndarray) -> float:
         """Σ f_n [N/m] over the active contacts of particle i with the particles selected by the boolean
         mask ``partners`` (one entry per particle; walls never count); 0 if there is none."""
-        act = self.active
+        first, second, active = self.first.tolist(), self.second.tolist(), (self.status == ACTIVE).tolist()
         total = 0.0
-        low = act & (self.first == i) & (self.second >= 0)  # walls have negative ids, always in ``second``
-        if low.any():
-            total += float(self.normal_force[low][partners[self.second[low]]].sum())
-        high = act & (self.second == i)
-        if high.any():
-            total += float(self.normal_force[high][partners[self.first[high]]].sum())
+        # the rows of i with a particle partner (walls have negative ids, always in ``second``), then those where i
+        # is the second; each group summed as one array, in row order
+        for mine, other, may_be_wall in ((first, second, True), (second, first, False)):
+            rows = [row for row, (me, you, on) in enumerate(zip(mine, other, active))
+                    if on and me == i and (you >= 0 or not may_be_wall)]
+            if rows:
+                total += float(self.normal_force[[row for row in rows if partners[other[row]]]].sum())
         return total
 
     def tangential_force_between(self, i: int, j: int) -> float:
         """Tangential force [N/m] on i along ẑ × n(i → j) (the same number seen from either side);
         0 if not in active contact."""
-        rows = self._rows(i, j)
-        return float(self.tangential_force[rows[0]]) if rows.size else 0.0
+        row = self._row(i, j)
+        return 0.0 if row is None else float(self.tangential_force[row])
 
 
 @dataclass(frozen=True)

@@ -455,3 +455,7 @@ def test_normal_force_with_sums_the_selected_partners_only():
     bed[[2, 3, 4, 5]] = True
     assert contacts.normal_force_with(6, bed) == 1.0 + 2.0 + 32.0
     assert contacts.normal_force_with(7, bed) == 0.0
+    # the pair look-ups: either order, a wall, a separated pair, no contact
+    assert contacts.normal_force_between(6, 3) == contacts.normal_force_between(3, 6) == 2.0
+    assert contacts.normal_force_between(6, -1) == 8.0
+    assert contacts.normal_force_between(4, 6) == 0.0 and contacts.normal_force_between(2, 3) == 0.0

@@ -49,6 +49,17 @@ def test_pivot_angle_periodic_wrap():
     assert np.isnan(dg.pivot_angle_from_geometry(centre, d, bed, d))  # without the wrap: no downstream disc
 
 
+def test_pivot_angle_of_one_centre_is_the_batch_value_bit_for_bit():
+    """The per-step call (one centre, plain floats) and the batch call (many centres) give the same numbers."""
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0.0, 0.06, size=(50, 2))
+    pivots = rng.uniform(0.0, 0.06, size=(50, 2))
+    for period in (None, 0.06):
+        batch = dg.pivot_angle(centres, pivots, period_x=period)
+        single = [dg.pivot_angle(c, p, period_x=period) for c, p in zip(centres, pivots)]
+        assert np.array_equal(batch, np.array(single))
+
+
 def test_rotation_about_pivot_positive_downstream():
     d = 0.01
     centre, bed = _pocket(d, d)

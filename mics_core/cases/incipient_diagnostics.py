@@ -58,6 +58,7 @@ Vorticity
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -218,6 +219,9 @@ def pivot_angle(mobile_centre, pivot_point, period_x=None):
     """
     c = np.asarray(mobile_centre, dtype=float)
     p = np.asarray(pivot_point, dtype=float)
+    if c.shape == p.shape == (2,):  # one centre (the per-step row): the same arithmetic on plain floats
+        (cx, cy), (px, py) = c.tolist(), p.tolist()
+        return np.arctan2(minimum_image(px - cx, period_x), cy - py)
     dx = minimum_image(p[..., 0] - c[..., 0], period_x)
     return np.arctan2(dx, c[..., 1] - p[..., 1])
 
@@ -374,6 +378,14 @@ def _section_profile(u: np.ndarray, grid: Grid, x_section: float) -> np.ndarray:
     return (1.0 - w) * u[i0 % grid.nx] + w * u[(i0 + 1) % grid.nx]
 
 
+@functools.lru_cache(maxsize=16)
+def _centre_heights(grid: Grid) -> np.ndarray:
+    """``grid.centres(1)``, read-only and kept per grid (the reference velocity is taken every step)."""
+    heights = grid.centres(1)
+    heights.setflags(write=False)
+    return heights
+
+
 def reference_velocity(velocity, grid: Grid, centre, diameter, mode="centre_height", upstream_distance=None):
     """U_ref [m/s] for F_D* (docs/method.md §8 [choice]).
 
@@ -406,7 +418,7 @@ def reference_velocity(velocity, grid: Grid, centre, diameter, mode="centre_heig
     xc, yc = float(centre[0]), float(centre[1])
     shift = 0.5 * grid.length_x if upstream_distance is None else float(upstream_distance)
     profile = _section_profile(u, grid, xc - shift)
-    yj = grid.centres(1)
+    yj = _centre_heights(grid)
     if key == "centre_height":
         return float(np.interp(yc, yj, profile))
     lo, hi = yc - 0.5 * diameter, yc + 0.5 * diameter
