@@ -101,6 +101,8 @@ def check_step(report: StepReport, settings: SolverSettings, context: str = "") 
     context : str
         Optional prefix for the message (e.g. a run phase such as ``"settling"``).
     """
+    if report.finite and report.pressure_converged and report.max_courant <= settings.courant_limit:
+        return  # the every-step path: the place is formatted only for a message
     where = step_where(report, context)
     if not report.finite:
         raise NonFiniteState(f"{where}: non-finite velocity or pressure", report)
