@@ -428,6 +428,49 @@ def test_default_parameters_and_substeps():
     assert substep_count(one, 2e-4, ContactParameters(substeps=3))[0] == 3
 
 
+def test_free_flight_over_a_fluid_step_is_the_closed_form():
+    """A disc far from everything (no candidate, and it cannot move half the skin within the step) is advanced in one
+    step of the scheme instead of N sub-steps: the closed form x₀ + v₀T + aT²/2, v₀ + aT, ω₀ + αT of a frozen force,
+    to round-off, and the same as N fluid steps of one sub-step each. The box is 0.2 m, the disc in its middle."""
+    par = ContactParameters()
+    dt = 0.05  # ≈ 2400 sub-steps for a disc–wall pair
+    v0, w0 = np.array([1e-3, -2e-3]), 0.3
+    fext, torque = np.array([[0.02, -0.05]]), np.array([1e-6])
+    p = ParticleSet.from_discs([[0.1, 0.1]], D, SIGMA)
+    p.velocity[0], p.angular_velocity[0] = v0, w0
+    step = advance(p, ContactState(), fext, torque, dt, par, BOX, WALLS)
+    assert step.substeps > 1000 and step.active_contacts == 0 and np.all(step.contact_force == 0.0)
+    a, alpha = fext[0] / p.mass[0], torque[0] / p.inertia[0]
+    np.testing.assert_allclose(p.position[0], [0.1, 0.1] + v0 * dt + 0.5 * a * dt**2, rtol=1e-13, atol=0)
+    np.testing.assert_allclose(p.velocity[0], v0 + a * dt, rtol=1e-13, atol=0)
+    assert p.angular_velocity[0] == pytest.approx(w0 + alpha * dt, rel=1e-13)
+    assert p.angle[0] == pytest.approx(w0 * dt + 0.5 * alpha * dt**2, rel=1e-13)
+    q = ParticleSet.from_discs([[0.1, 0.1]], D, SIGMA)
+    q.velocity[0], q.angular_velocity[0] = v0, w0
+    steps = step.substeps
+    state = ContactState()
+    for _ in range(steps):  # the same flight as N sub-steps
+        advance(q, state, fext, torque, dt / steps, par, BOX, WALLS)
+    np.testing.assert_allclose(q.position, p.position, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(q.velocity, p.velocity, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("start_speed", [-0.05, 0.0], ids=["moving", "accelerated"])
+def test_disc_that_can_reach_a_wall_within_the_step_is_sub_cycled(start_speed):
+    """No candidate at the start (gap 2 skins) but a speed or a force that can close it within the fluid step:
+    the step is sub-cycled, the disc meets the floor and is stopped by it instead of passing through."""
+    par = ContactParameters()
+    dt = 0.05
+    skin = 0.1 * D
+    p = ParticleSet.from_discs([[0.1, R + 2.0 * skin]], D, SIGMA)
+    p.velocity[0, 1] = start_speed
+    weight = np.array([[0.0, -p.mass[0] * G]])  # alone it falls 1.2e-2 m, more than the gap, within dt
+    state = ContactState()
+    report = advance(p, state, weight, np.zeros(1), dt, par, BOX, WALLS)
+    assert report.contact_force[0, 1] > 0.0  # the floor pushed back
+    assert p.position[0, 1] > 0.9 * R  # still above the floor (a little overlap at most)
+
+
 def test_fixed_particles_never_move():
     par = ContactParameters()
     p = ParticleSet.from_discs([[0.1, R], [0.1, R + D - 1e-5]], D, SIGMA, fixed=[True, False])

@@ -375,6 +375,22 @@ def _evaluate(pos, vh, wh, vp, wp, radius, mass, fixed,
 
 
 @njit(cache=True)
+def _stays_clear(vel, fext, mass, fixed, duration, skin):
+    """Whether no mobile particle can move as far as half the ``skin`` [m] within ``duration`` [s] under its
+    velocity ``vel`` and the frozen external force ``fext`` alone: |v| T + |a| T²/2 < skin/2 for each (the bound of
+    the displacement v t + a t²/2 for 0 ≤ t ≤ T). Two particles, or a particle and a wall, whose gap is at least the
+    skin then cannot touch within T."""
+    for p in range(vel.shape[0]):
+        if fixed[p]:
+            continue
+        speed = np.sqrt(vel[p, 0] ** 2 + vel[p, 1] ** 2)
+        acceleration = np.sqrt(fext[p, 0] ** 2 + fext[p, 1] ** 2) / mass[p]
+        if not 2.0 * (speed * duration + 0.5 * acceleration * duration * duration) < skin:
+            return False
+    return True
+
+
+@njit(cache=True)
 def advance_contacts(pos, vel, ang, omg, radius, mass, inertia, fixed, fext, text,
                      wall_on, wall_axis, wall_coord, wall_sign, wall_vel,
                      origin, length, periodic,
@@ -384,7 +400,8 @@ def advance_contacts(pos, vel, ang, omg, radius, mass, inertia, fixed, fext, tex
 
     Velocity Verlet (kick–drift–kick) with the external force/torque frozen; dashpots use the
     predicted end-of-sub-step velocity v^{n+½} + (Δt_s/2) aⁿ; the tangential spring is
-    incremented with the mid-step slip. ``pos, vel, ang, omg`` are updated in place.
+    incremented with the mid-step slip. ``pos, vel, ang, omg`` are updated in place. A step with no candidate
+    that no particle can cross half the skin in (:func:`_stays_clear`) is one sub-step of the whole fluid step.
 
     Returns ``(h_first, h_second, h_xi, h_status, c_fn, c_ft, c_nx, c_ny, c_delta, c_arm,
     impulse, angular_impulse, max_ratio, rebuilds)``: the new history (every candidate whose
@@ -403,6 +420,12 @@ def advance_contacts(pos, vel, ang, omg, radius, mass, inertia, fixed, fext, tex
     first, second, keys = build_candidates(pos, radius, fixed, wall_on, wall_axis, wall_coord, wall_sign,
                                            origin, length, periodic, skin)
     m = first.shape[0]
+    if m == 0 and _stays_clear(vel, fext, mass, fixed, nsub * dt, skin):
+        # free flight: no candidate, so every gap is ≥ the skin, and no particle can move half of it within the
+        # fluid step; no contact can form, and the sub-steps would only integrate the frozen external force, which
+        # one step of the same scheme over the whole fluid step does exactly (the same expressions; round-off only)
+        dt = nsub * dt
+        nsub = 1
     xi = np.zeros(m)
     status = np.zeros(m, dtype=np.int64)
     dprev = np.zeros(m)
