@@ -67,7 +67,7 @@ error (OVERLAP, impact speeds 0.1–1 m/s, three entry phases): e = 0.9 / 0.5 / 
 ``substeps_per_contact = 50`` (docs/method.md §6 only asks for ≥ 20). **Free flight:** a fluid step with no
 candidate pair at its start in which no mobile particle can move half the skin (|v| Δt + |a| Δt²/2, a the frozen
 external acceleration) cannot form a contact and is taken as one kick–drift–kick step of Δt — what its N sub-steps
-compute, up to round-off (the report still gives N).
+compute in exact arithmetic (round-off only; the report still gives N and Δt/N).
 
 Fixed particles never move (v = ω = 0) but receive their contact forces (reported). Pairs of two
 fixed particles are not evaluated. Walls are the non-periodic sides of the domain (every

@@ -433,7 +433,7 @@ def test_free_flight_over_a_fluid_step_is_the_closed_form():
     step of the scheme instead of N sub-steps: the closed form x₀ + v₀T + aT²/2, v₀ + aT, ω₀ + αT of a frozen force,
     to round-off, and the same as N fluid steps of one sub-step each. The box is 0.2 m, the disc in its middle."""
     par = ContactParameters()
-    dt = 0.05  # ≈ 2400 sub-steps for a disc–wall pair
+    dt = 0.05  # 1677 sub-steps for one mobile disc
     v0, w0 = np.array([1e-3, -2e-3]), 0.3
     fext, torque = np.array([[0.02, -0.05]]), np.array([1e-6])
     p = ParticleSet.from_discs([[0.1, 0.1]], D, SIGMA)
@@ -455,20 +455,54 @@ def test_free_flight_over_a_fluid_step_is_the_closed_form():
     np.testing.assert_allclose(q.velocity, p.velocity, rtol=1e-12, atol=0)
 
 
-@pytest.mark.parametrize("start_speed", [-0.05, 0.0], ids=["moving", "accelerated"])
-def test_disc_that_can_reach_a_wall_within_the_step_is_sub_cycled(start_speed):
-    """No candidate at the start (gap 2 skins) but a speed or a force that can close it within the fluid step:
-    the step is sub-cycled, the disc meets the floor and is stopped by it instead of passing through."""
+@pytest.mark.parametrize("moving", [True, False], ids=["by-its-speed", "by-its-weight"])
+def test_disc_that_can_reach_a_wall_within_the_step_is_sub_cycled(moving):
+    """No candidate at the start (gap 2 skins) but a speed (no force) or a weight (at rest) that closes it within the
+    fluid step: the step is sub-cycled, the disc meets the floor and is stopped by it instead of passing through."""
     par = ContactParameters()
     dt = 0.05
     skin = 0.1 * D
     p = ParticleSet.from_discs([[0.1, R + 2.0 * skin]], D, SIGMA)
-    p.velocity[0, 1] = start_speed
-    weight = np.array([[0.0, -p.mass[0] * G]])  # alone it falls 1.2e-2 m, more than the gap, within dt
-    state = ContactState()
-    report = advance(p, state, weight, np.zeros(1), dt, par, BOX, WALLS)
+    if moving:
+        p.velocity[0, 1] = -0.05  # 2.5e-3 m within dt, 2.5 skins
+        force = np.zeros((1, 2))
+    else:
+        force = np.array([[0.0, -p.mass[0] * G]])  # from rest it falls 1.2e-2 m within dt
+    report = advance(p, ContactState(), force, np.zeros(1), dt, par, BOX, WALLS)
     assert report.contact_force[0, 1] > 0.0  # the floor pushed back
     assert p.position[0, 1] > 0.9 * R  # still above the floor (a little overlap at most)
+
+
+def test_two_discs_that_can_meet_within_the_step_are_sub_cycled():
+    """Two mobile discs 1.05 skins apart (no candidate), each moving 0.6 skin towards the other within the step: each
+    alone stays within a skin, but together they close the gap; the step must be sub-cycled, and they bounce apart
+    with the force rule's restitution (0.39714; measured 0.39638). Taken in one step, the collision would be resolved
+    at the end of the step with an overlap of 0.15 skin (measured: 212 times the impact speed)."""
+    par = ContactParameters()
+    dt = 0.05
+    skin = 0.1 * D
+    p = ParticleSet.from_discs([[0.1, 0.1], [0.1 + D + 1.05 * skin, 0.1]], D, SIGMA)
+    speed = 0.6 * skin / dt
+    p.velocity[0, 0], p.velocity[1, 0] = speed, -speed
+    report = advance(p, ContactState(), np.zeros((2, 2)), np.zeros(2), dt, par, BOX, WALLS)
+    assert report.contact_force[0, 0] < 0.0 < report.contact_force[1, 0]  # pushed apart
+    restitution, _ = force_rule_closed_form(damping_ratio(par.restitution))
+    assert (p.velocity[1, 0] - p.velocity[0, 0]) / (2.0 * speed) == pytest.approx(restitution, rel=5e-3)
+
+
+def test_stays_clear_bounds_the_reach_of_the_mobile_particles_only():
+    """The free-flight test |v| T + |a| T²/2 < skin/2: just inside and just outside the bound, a fixed particle's
+    velocity and force ignored, a non-finite velocity never clear."""
+    from mics_core.kernels.contact_kernels import _stays_clear
+
+    mass, fixed = np.array([2.0, 1.0]), np.array([False, True])
+    skin, duration = 1e-3, 0.1
+    fext = np.array([[0.0, -2.0 * 0.04], [1e9, 1e9]])  # a = 0.04 m/s² on the mobile one: reach 2e-4 m from it
+    for speed, clear in ((2.9e-3, True), (3.1e-3, False)):  # reach (2e-4 + speed T) against skin/2 = 5e-4 m
+        vel = np.array([[speed, 0.0], [1e9, 1e9]])
+        assert _stays_clear(vel, fext, mass, fixed, duration, skin) is clear
+    vel = np.array([[np.nan, 0.0], [0.0, 0.0]])
+    assert _stays_clear(vel, fext, mass, fixed, duration, skin) is False
 
 
 def test_fixed_particles_never_move():
@@ -491,14 +525,16 @@ def test_normal_force_with_sums_the_selected_partners_only():
     first = np.array([2, 3, 6, 6, 4, 6])
     second = np.array([6, 6, 7, -1, 6, 5])
     status = np.array([1, 1, 1, 1, 2, 1])  # the pair (4, 6) has separated
-    force = np.array([1.0, 2.0, 4.0, 8.0, 16.0, 32.0])
+    force = np.array([0.1, 0.7, 4.0, 8.0, 16.0, 0.3])
     zeros = np.zeros(6)
     contacts = ContactList(first, second, status, force, zeros, np.zeros((6, 2)), np.zeros((6, 2)), zeros)
     bed = np.zeros(8, dtype=bool)
     bed[[2, 3, 4, 5]] = True
-    assert contacts.normal_force_with(6, bed) == 1.0 + 2.0 + 32.0
+    # the rows where 6 is first (0.3), then those where it is second (0.1 + 0.7), in this order: 1.0999999999999999,
+    # where 0.3 + 0.1 + 0.7 would be 1.1
+    assert contacts.normal_force_with(6, bed) == 0.3 + (0.1 + 0.7)
     assert contacts.normal_force_with(7, bed) == 0.0
     # the pair look-ups: either order, a wall, a separated pair, no contact
-    assert contacts.normal_force_between(6, 3) == contacts.normal_force_between(3, 6) == 2.0
+    assert contacts.normal_force_between(6, 3) == contacts.normal_force_between(3, 6) == 0.7
     assert contacts.normal_force_between(6, -1) == 8.0
     assert contacts.normal_force_between(4, 6) == 0.0 and contacts.normal_force_between(2, 3) == 0.0

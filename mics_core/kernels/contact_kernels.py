@@ -423,7 +423,7 @@ def advance_contacts(pos, vel, ang, omg, radius, mass, inertia, fixed, fext, tex
     if m == 0 and _stays_clear(vel, fext, mass, fixed, nsub * dt, skin):
         # free flight: no candidate, so every gap is ≥ the skin, and no particle can move half of it within the
         # fluid step; no contact can form, and the sub-steps would only integrate the frozen external force, which
-        # one step of the same scheme over the whole fluid step does exactly (the same expressions; round-off only)
+        # one step of the same scheme over the whole fluid step does exactly (in exact arithmetic; round-off only)
         dt = nsub * dt
         nsub = 1
     xi = np.zeros(m)
