@@ -244,13 +244,13 @@ class ContactList:
         mask ``partners`` (one entry per particle; walls never count); 0 if there is none."""
         first, second, active = self.first.tolist(), self.second.tolist(), (self.status == ACTIVE).tolist()
         total = 0.0
-        # the rows of i with a particle partner (walls have negative ids, always in ``second``), then those where i
-        # is the second; each group summed as one array, in row order
-        for mine, other, may_be_wall in ((first, second, True), (second, first, False)):
+        # the rows where i is first, then those where it is second, each group summed as one array in row order;
+        # a partner is a particle (walls have negative ids and are always ``second``)
+        for mine, other in ((first, second), (second, first)):
             rows = [row for row, (me, you, on) in enumerate(zip(mine, other, active))
-                    if on and me == i and (you >= 0 or not may_be_wall)]
+                    if on and me == i and you >= 0 and partners[you]]
             if rows:
-                total += float(self.normal_force[[row for row in rows if partners[other[row]]]].sum())
+                total += float(self.normal_force[rows].sum())
         return total
 
     def tangential_force_between(self, i: int, j: int) -> float:

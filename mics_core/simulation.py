@@ -101,19 +101,19 @@ def check_step(report: StepReport, settings: SolverSettings, context: str = "") 
     context : str
         Optional prefix for the message (e.g. a run phase such as ``"settling"``).
     """
-    if report.finite and report.pressure_converged and report.max_courant <= settings.courant_limit:
-        return  # the every-step path: the place is formatted only for a message
-    where = step_where(report, context)
+    def where() -> str:  # formatted only when a guard raises
+        return step_where(report, context)
+
     if not report.finite:
-        raise NonFiniteState(f"{where}: non-finite velocity or pressure", report)
+        raise NonFiniteState(f"{where()}: non-finite velocity or pressure", report)
     if not report.pressure_converged:
         raise PressureNotConverged(
-            f"{where}: C-HSMAC stopped at max|div u| = {report.max_divergence:.4g} 1/s after "
+            f"{where()}: C-HSMAC stopped at max|div u| = {report.max_divergence:.4g} 1/s after "
             f"{report.outer_iterations} iterations; tolerance D0 = {settings.pressure.divergence_tolerance:.4g} 1/s",
             report)
     if report.max_courant > settings.courant_limit:
         raise CourantLimitExceeded(
-            f"{where}: Courant number {report.max_courant:.4g} exceeds the limit "
+            f"{where()}: Courant number {report.max_courant:.4g} exceeds the limit "
             f"{settings.courant_limit:.4g} (Δt = {settings.time_step:.4g} s)", report)
 
 
