@@ -25,6 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
+from .parameters import require_enums
+
 
 class BoundaryKind(Enum):
     """What a side of the domain is."""
@@ -91,6 +93,9 @@ class Side:
     wall_velocity: float = 0.0
     inlet_velocity: float = 0.0
     inlet_profile: InletProfile = InletProfile.UNIFORM
+
+    def __post_init__(self) -> None:
+        require_enums(self)
 
     @classmethod
     def periodic(cls) -> "Side":

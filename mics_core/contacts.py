@@ -337,6 +337,39 @@ def _domain(grid: Grid, boundaries: BoundaryConditions):
     return origin, length, periodic
 
 
+def deepest_overlap(particles: ParticleSet, movable: np.ndarray, parameters: ContactParameters, grid: Grid,
+                    boundaries: BoundaryConditions) -> tuple[float, str]:
+    """The deepest contact overlap δ/d of a ``movable`` particle (boolean per particle) with another particle or a
+    contact plane, and what it is between (``"discs 3 and 6"``, ``"disc 6 and the wall y = 0 m"``); (0, "") when
+    nothing overlaps. δ and d as :class:`ContactReport` measures them (contact radii, minimum image on periodic axes;
+    d the smaller contact diameter of the pair, the disc's for a wall). Pairs of two immovable particles are not
+    contacts of the DEM and are not looked at."""
+    radius = particles.radius + parameters.asperity_height
+    position = particles.position
+    origin, length, periodic = _domain(grid, boundaries)
+    walls = contact_walls(grid, boundaries)
+    worst, between = 0.0, ""
+    for i in np.flatnonzero(movable):
+        difference = position - position[i]
+        for a in (0, 1):
+            if periodic[a]:
+                difference[:, a] -= length[a] * np.round(difference[:, a] / length[a])
+        distance = np.hypot(difference[:, 0], difference[:, 1])
+        ratio = (radius + radius[i] - distance) / (2.0 * np.minimum(radius, radius[i]))
+        ratio[i] = 0.0
+        ratio[movable & (np.arange(particles.count) < i)] = 0.0  # each movable pair once
+        j = int(np.argmax(ratio)) if ratio.size else 0
+        if ratio.size and ratio[j] > worst:
+            worst, between = float(ratio[j]), f"discs {min(i, j)} and {max(i, j)}"
+        for w in np.flatnonzero(walls.on):
+            a = int(walls.axis[w])
+            gap = (position[i, a] - walls.coord[w]) * walls.sign[w]  # distance of the centre inside the wall
+            wall_ratio = (radius[i] - gap) / (2.0 * radius[i])
+            if wall_ratio > worst:
+                worst, between = float(wall_ratio), f"disc {i} and the wall {'xy'[a]} = {walls.coord[w]:g} m"
+    return worst, between
+
+
 def lightest_pair_mass(particles: ParticleSet) -> float:
     """Smallest m_eff of any pair a mobile particle can form [kg/m] (inf if none moves)."""
     m = np.sort(particles.mass[particles.mobile])

@@ -33,7 +33,7 @@ from typing import Callable, Iterable, Mapping
 import numpy as np
 
 from .boundary import BoundaryConditions
-from .contacts import ContactState
+from .contacts import ContactState, deepest_overlap
 from .coupling import CoupledStepReport, CoupledWorkspace, CouplingScheme, coupled_step, place_particles
 from .grid import Grid
 from .parameters import ContactParameters
@@ -127,6 +127,18 @@ class RunSummary:
         return self.reason is StopReason.RULE
 
 
+def check_start_overlaps(particles, movable, contact: ContactParameters, grid, boundaries, context: str = "") -> None:
+    """Refuse, before the first step, a scene in which a free or held disc overlaps another disc or a wall by more than
+    ``contact.overlap_limit`` (:func:`mics_core.contacts.deepest_overlap`): the run would stop at its first contact
+    step (:class:`ContactOverlapExceeded`) or blow up at the release, with a message that does not say why."""
+    ratio, between = deepest_overlap(particles, movable, contact, grid, boundaries)
+    if ratio > contact.overlap_limit:
+        prefix = f"{context}: " if context else ""
+        raise ValueError(f"{prefix}{between} overlap by δ/d = {ratio:.4g} at the start, more than "
+                         f"ContactParameters.overlap_limit = {contact.overlap_limit:g}: move them apart (free and held "
+                         f"discs must start touching at most that deep)")
+
+
 class CoupledSimulation:
     """A coupled fluid–particle run of ``scene`` (module docstring).
 
@@ -167,6 +179,8 @@ class CoupledSimulation:
         self._held = scene.held
         self.contact_state = ContactState.empty()
         self.boundaries = self.forcing.boundaries(scene.boundaries, self.state.time)
+        check_start_overlaps(self.particles, ~self.particles.fixed | self._held, self.contact, self.grid,
+                             self.boundaries, self.context)
         self.workspace = CoupledWorkspace(self.grid, self.boundaries, self.particles)
         place_particles(self.state, self.particles, self.fluid, self.workspace)
         self.last_report: CoupledStepReport | None = None
@@ -254,7 +268,9 @@ class CoupledSimulation:
         """Advance ``steps`` steps, or until ``time ≥ until`` [s], or until ``stop(sim, report)`` is True.
 
         At least one of ``steps`` and ``until`` is required. ``phase`` (kept afterwards) names the run in
-        guard messages and in ``progress(phase, step, total)``.
+        guard messages and in ``progress(phase, step, total)``, called after every step; when ``stop`` ends the phase
+        early it is called once more as ``progress(phase, n, n)``, so the phase is reported complete at the n steps
+        it took.
         """
         if steps is None and until is None:
             raise ValueError("run needs steps= or until=")
@@ -275,6 +291,8 @@ class CoupledSimulation:
             if progress is not None:
                 progress(self.phase, n, total)
             if stop is not None and stop(self, report):
+                if progress is not None and n < total:  # the phase ended early: its last step is its total
+                    progress(self.phase, n, n)
                 return RunSummary(n, StopReason.RULE, report)
 
 

@@ -27,6 +27,8 @@ Face-normal fields (û, v̂, face coefficients β)
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,10 +59,16 @@ class Grid:
     origin_y: float = 0.0
 
     def __post_init__(self) -> None:
+        for name in ("nx", "ny"):
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Integral) and not isinstance(value, bool)):
+                raise ValueError(f"Grid.{name} must be a whole number of cells, got {value!r}")
+            object.__setattr__(self, name, int(value))
         if self.nx < 4 or self.ny < 4:
             raise ValueError(f"grid needs at least 4 cells per direction, got {self.nx} × {self.ny}")
-        if not (self.length_x > 0 and self.length_y > 0):
-            raise ValueError(f"domain lengths must be positive, got {self.length_x} × {self.length_y} m")
+        lengths = (self.length_x, self.length_y)
+        if not all(isinstance(length, numbers.Real) and math.isfinite(length) and length > 0 for length in lengths):
+            raise ValueError(f"domain lengths must be finite and positive, got {self.length_x} × {self.length_y} m")
 
     # -- spacing ---------------------------------------------------------------------------
     @property

@@ -211,8 +211,11 @@ def _attribute_value(value):
     if isinstance(value, (bool, int, float, str, np.generic)):
         return value
     if isinstance(value, (list, tuple)):
-        arr = np.asarray(value)
-        if arr.dtype.kind in "biuf" and arr.size:
+        try:
+            arr = np.asarray(value)
+        except ValueError:  # ragged (e.g. [ρ, ν, [g_x, g_y]]): JSON below
+            arr = None
+        if arr is not None and arr.dtype.kind in "biuf" and arr.size:
             return arr
         return json.dumps(list(value))
     return json.dumps(value)
@@ -548,19 +551,28 @@ class RunWriter:
         self.config = case_to_dict(case)
         self.time_unit = time_unit
         self._series: dict[str, np.ndarray] | None = None
-        self.file = h5py.File(self.tmp_path, "w")
-        self.file.attrs["format"] = "mics-run"
-        self.file.attrs["format_version"] = FORMAT_VERSION
-        self.file.attrs["config_json"] = json.dumps(self.config, sort_keys=True)
-        config_group = self.file.create_group("config")
-        for name, value in flatten_config(self.config).items():
-            config_group.attrs[name] = _attribute_value(value)
-        prov = self.file.create_group("provenance")
-        for name, value in provenance().items():
-            prov.attrs[name] = value
         self.snapshots = None
-        if grid is not None:
-            self.snapshots = SnapshotWriter(self.file.create_group("snapshots"), grid, snapshot_fields, particle_diameters)
+        self.file = h5py.File(self.tmp_path, "w")
+        try:
+            self.file.attrs["format"] = "mics-run"
+            self.file.attrs["format_version"] = FORMAT_VERSION
+            self.file.attrs["config_json"] = json.dumps(self.config, sort_keys=True)
+            config_group = self.file.create_group("config")
+            for name, value in flatten_config(self.config).items():
+                config_group.attrs[name] = _attribute_value(value)
+            prov = self.file.create_group("provenance")
+            for name, value in provenance().items():
+                prov.attrs[name] = value
+            if grid is not None:
+                self.snapshots = SnapshotWriter(self.file.create_group("snapshots"), grid, snapshot_fields,
+                                                particle_diameters)
+        except BaseException:  # nothing of a file that could not be started is left behind
+            keep, self.keep_failed = self.keep_failed, False
+            try:
+                self.abort()
+            finally:
+                self.keep_failed = keep
+            raise
 
     # -- context manager --------------------------------------------------------------------
     def __enter__(self) -> "RunWriter":

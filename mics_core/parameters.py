@@ -6,8 +6,12 @@ objects, never from globals.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import numbers
+import types
+import typing
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -150,6 +154,7 @@ class PressureSettings:
     preconditioner: Preconditioner = Preconditioner.MULTIGRID
 
     def __post_init__(self) -> None:
+        require_enums(self)
         require_positive(self, "divergence_tolerance", "1/s", allow_zero=True)  # 0: iterate to max_outer_iterations
         require_positive(self, "solver_tolerance", "1")
         require_positive(self, "tightening", "1", at_most=1.0)
@@ -210,9 +215,9 @@ class SolverSettings:
 
     def __post_init__(self) -> None:
         require_positive(self, "time_step", "s")
-        if not isinstance(self.fluid_pressure_solve, FluidPressureSolve):
-            raise ValueError(f"SolverSettings.fluid_pressure_solve must be a FluidPressureSolve "
-                             f"({', '.join(m.name for m in FluidPressureSolve)}), got {self.fluid_pressure_solve!r}")
+        require_enums(self)
+        if not isinstance(self.pressure, PressureSettings):
+            raise ValueError(f"SolverSettings.pressure must be a PressureSettings, got {self.pressure!r}")
         for name in ("courant_limit", "viscous_limit", "advective_viscous_limit"):
             require_positive(self, name, "1", allow_infinite=True)  # an infinite limit switches its guard off
 
@@ -234,6 +239,53 @@ def require_positive(settings, name: str, unit: str, allow_zero: bool = False, a
     if at_most is not None and value > at_most:
         raise ValueError(f"{type(settings).__name__}.{name} must lie in {'[' if allow_zero else '('}0, {at_most:g}], "
                          f"got {value!r}")
+
+
+def enum_member(enum_type: type[Enum], value, where: str) -> Enum:
+    """The member of ``enum_type`` that ``value`` is or names: the member itself, its value (``"grid"``; also in
+    another case, ``"GRID"``) or its name; a ValueError naming ``where`` and the valid values otherwise.
+
+    Settings are compared with ``is`` deep inside the solver, so a plain string must become the member here: left
+    as it is, it would match no branch and silently select another one.
+    """
+    if isinstance(value, enum_type):
+        return value
+    if isinstance(value, str):
+        try:
+            return enum_type(value)
+        except ValueError:
+            pass
+        for member in enum_type:
+            if value.lower() == str(member.value).lower() or value.upper() == member.name:
+                return member
+    valid = ", ".join(repr(member.value) for member in enum_type)
+    raise ValueError(f"{where} must be one of {valid} (a {enum_type.__name__} or its value), got {value!r}")
+
+
+@functools.cache
+def _enum_fields(cls: type) -> tuple[tuple[str, type[Enum], bool], ...]:
+    """(name, enum type, None allowed) of every field of the dataclass ``cls`` annotated with an Enum or Enum | None."""
+    hints = typing.get_type_hints(cls)
+    found = []
+    for item in dataclasses.fields(cls):
+        hint = hints.get(item.name)
+        union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+        members = typing.get_args(hint) if union else (hint,)
+        enums = [member for member in members if isinstance(member, type) and issubclass(member, Enum)]
+        if len(enums) == 1:
+            found.append((item.name, enums[0], type(None) in members))
+    return tuple(found)
+
+
+def require_enums(settings) -> None:
+    """Replace every Enum-annotated field of the frozen dataclass ``settings`` given as its value string by the member
+    (:func:`enum_member`), and raise a ValueError naming ``type(settings).field`` and the valid values for anything
+    else (None only where the annotation allows it)."""
+    for name, enum_type, optional in _enum_fields(type(settings)):
+        value = getattr(settings, name)
+        if value is None and optional:
+            continue
+        object.__setattr__(settings, name, enum_member(enum_type, value, f"{type(settings).__name__}.{name}"))
 
 
 def require_whole_number(settings, name: str, allow_none: bool = False, minimum: int = 1) -> None:
@@ -305,6 +357,7 @@ class ContactParameters:
     overlap_limit: float = 0.05
 
     def __post_init__(self) -> None:
+        require_enums(self)
         require_positive(self, "normal_stiffness", "N/m per m of span")
         require_positive(self, "restitution", "1", at_most=1.0)
         require_positive(self, "tangential_stiffness_ratio", "1", allow_zero=True)

@@ -101,7 +101,7 @@ from .kernels.fluid_kernels import courant_and_finite
 from .linear.direct import DirectPoissonSolver
 from .linear.projected_guess import ProjectedGuess
 from .parameters import (ContactParameters, FaceInterpolation, FluidProperties, GravityPlacement, PressureSettings,
-                         SolverSettings, require_positive, require_whole_number)
+                         SolverSettings, require_enums, require_positive, require_whole_number)
 from .state import FlowState, ParticleSet, same_values
 from .step import FluidWorkspace, StepReport, rates
 
@@ -244,6 +244,7 @@ class CouplingSettings:
     pore_deflation: bool = True
 
     def __post_init__(self) -> None:
+        require_enums(self)
         require_whole_number(self, "max_iterations")
         require_whole_number(self, "pressure_guess_vectors", minimum=0)
         for name, unit in (("velocity_tolerance", "1"), ("force_tolerance", "1"), ("absolute_velocity_tolerance", "m/s"),

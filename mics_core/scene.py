@@ -27,10 +27,10 @@ from typing import Callable
 import numpy as np
 
 from .boundary import BoundaryConditions
-from .coupling import CouplingScheme, coupling_scheme
+from .coupling import CouplingScheme
 from .forcing import Forcing
 from .grid import Grid
-from .parameters import ContactParameters, FluidProperties, SolverSettings
+from .parameters import ContactParameters, FluidProperties, SolverSettings, require_enums
 from .rigid_constraint import CouplingSettings
 from .state import FlowState, ParticleSet
 
@@ -63,9 +63,16 @@ class Disc:
     angle: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", (float(self.position[0]), float(self.position[1])))
-        object.__setattr__(self, "velocity", (float(self.velocity[0]), float(self.velocity[1])))
-        object.__setattr__(self, "motion", Motion(self.motion))
+        for name, unit in (("position", "m"), ("velocity", "m/s")):
+            value = getattr(self, name)
+            try:
+                pair = tuple(float(component) for component in value)
+            except (TypeError, ValueError):
+                pair = ()
+            if len(pair) != 2:
+                raise ValueError(f"Disc.{name} must be two numbers (x, y) [{unit}] (the discs are 2-D), got {value!r}")
+            object.__setattr__(self, name, pair)
+        require_enums(self)
         if not (math.isfinite(self.diameter) and self.diameter > 0.0):
             raise ValueError(f"disc diameter must be a finite positive length, got {self.diameter} m")
         if not (math.isfinite(self.density) and self.density > 0.0):
@@ -171,7 +178,7 @@ class Scene:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "particles", tuple(self.particles))
-        object.__setattr__(self, "coupling_scheme", coupling_scheme(self.coupling_scheme))
+        require_enums(self)
         self.forcing.check(self.boundaries)
         if any(d.motion is Motion.HELD for d in self.particles) and self.release is None:
             raise ValueError("a scene with held discs needs a release rule")

@@ -256,8 +256,10 @@ class TextProgress:
 
     Use as the ``progress`` callback of a case's ``run``: called as ``progress(phase, step, total)``,
     it prints ``phase step/total (percent) elapsed, ETA`` to ``stream`` at most every ``interval``
-    seconds and at the end of each phase. ``total`` is the phase's maximum number of steps, so the
-    ETA is an upper bound when a run can stop early (e.g. after the release).
+    seconds and whenever ``step`` reaches ``total``. ``total`` is the phase's maximum number of steps, so the
+    ETA is an upper bound when a run can stop early (e.g. after the release); the coupled run loop ends such a
+    phase with ``progress(phase, n, n)`` (:meth:`mics_core.coupled_simulation.CoupledSimulation.run`), which prints
+    its last line.
     """
 
     def __init__(self, stream=None, interval: float = 1.0) -> None:

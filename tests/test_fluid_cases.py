@@ -390,7 +390,9 @@ def test_direct_fluid_solve_refactors_when_the_density_changes():
     np.testing.assert_allclose(g.interior(state.velocity), g.interior(twin.velocity), rtol=0, atol=1e-9)
 
 
-def test_fluid_pressure_solve_must_be_the_enum():
-    """A string is refused with a message naming the field, rather than silently running the iterative solve."""
-    with pytest.raises(ValueError, match="fluid_pressure_solve"):
-        SolverSettings(time_step=1e-3, fluid_pressure_solve="direct")
+def test_fluid_pressure_solve_string_is_the_enum_it_names():
+    """Its value string becomes the member (it never silently runs the iterative solve); any other value is refused
+    with a message naming the field (every Enum setting: tests/test_input_validation.py)."""
+    assert SolverSettings(time_step=1e-3, fluid_pressure_solve="direct").fluid_pressure_solve is FluidPressureSolve.DIRECT
+    with pytest.raises(ValueError, match="SolverSettings.fluid_pressure_solve must be one of 'iterative', 'direct'"):
+        SolverSettings(time_step=1e-3, fluid_pressure_solve="exact")

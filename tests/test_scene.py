@@ -200,7 +200,7 @@ def test_invalid_scenes_are_rejected():
         Disc((math.nan, 0.02), 0.0025, 1250.0)
     with pytest.raises(ValueError, match="disc velocity must be finite"):
         Disc((0.01, 0.02), 0.0025, 1250.0, velocity=(math.inf, 0.0))
-    with pytest.raises(ValueError, match="unknown coupling scheme 'papers'; valid: .*'paper'"):
+    with pytest.raises(ValueError, match="Scene.coupling_scheme must be one of .*'paper'.*got 'papers'"):
         _box_scene(coupling_scheme="papers")
     with pytest.raises(ValueError, match=r"SolverSettings.time_step must be a finite number > 0 \[s\], got 0"):
         SolverSettings(time_step=0.0)

@@ -28,7 +28,7 @@ from ..coupling import CouplingScheme, advection_splitting_for
 from ..forcing import Forcing
 from ..formulas import disc_area
 from ..grid import Grid
-from ..parameters import FluidProperties, PressureSettings, SolverSettings
+from ..parameters import FluidProperties, PressureSettings, SolverSettings, require_enums
 from ..scene import Disc, Motion, Scene
 
 ADDED_MASS_COEFFICIENT = 1.0
@@ -61,6 +61,9 @@ class AcceleratedDiscCase:
     pressure_gradient: float = 100.0
     diameter: float = 0.01
     fluid: FluidProperties = FluidProperties(density=1000.0, kinematic_viscosity=1.0e-6, gravity=(0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        require_enums(self)
 
 
 @dataclass(frozen=True)

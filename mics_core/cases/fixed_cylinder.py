@@ -76,7 +76,8 @@ from ..boundary import BoundaryConditions, InletProfile, Side
 from ..coupled_simulation import CoupledSimulation, Recorder
 from ..coupling import advection_splitting_for, CouplingScheme
 from ..grid import GHOST, Grid, whole_cells
-from ..parameters import ADVECTIVE_VISCOUS_LIMIT, AdvectionRate, FluidProperties, PressureSettings, SolverSettings
+from ..parameters import (ADVECTIVE_VISCOUS_LIMIT, AdvectionRate, FluidProperties, PressureSettings, SolverSettings,
+                          require_enums)
 from ..rigid_constraint import CouplingSettings, WallShearModel
 from ..scene import GivenFlow, Scene, discs_from
 from ..state import FlowState, ParticleSet
@@ -191,6 +192,7 @@ class FixedCylinderCase:
     advective_viscous_limit: float = ADVECTIVE_VISCOUS_LIMIT
 
     def __post_init__(self) -> None:
+        require_enums(self)
         if not self.reynolds > 0:
             raise ValueError(f"reynolds must be positive, got {self.reynolds}")
         if self.cells_per_diameter < 2:

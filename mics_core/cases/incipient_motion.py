@@ -15,6 +15,7 @@ YAML) and the names and units of what a run records. The builder and the run loo
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -29,7 +30,7 @@ from ..coupling import advection_splitting_for, CoupledStepReport, CouplingSchem
 from ..forcing import Forcing, Ramp, Sinusoid
 from ..grid import Grid, whole_cells
 from ..parameters import (AdvectionRate, ContactParameters, FluidProperties, GravityPlacement, PressureSettings,
-                          SolverSettings)
+                          SolverSettings, require_enums, require_positive, require_whole_number)
 from ..rigid_constraint import CouplingSettings
 from ..scene import Scene, discs_from
 from ..simulation import SimulationDiverged
@@ -67,6 +68,14 @@ class SettlingSettings:
     coupling_scheme: CouplingScheme | None = None
     force_tolerance: float | None = None
 
+    def __post_init__(self) -> None:
+        require_enums(self)
+        require_positive(self, "speed_tolerance", "1")
+        require_positive(self, "hold_time", "√(d/g)", allow_zero=True)
+        require_positive(self, "max_time", "√(d/g)")
+        if self.force_tolerance is not None:
+            require_positive(self, "force_tolerance", "1")
+
 
 @dataclass(frozen=True)
 class OnsetRule:
@@ -81,6 +90,11 @@ class OnsetRule:
     rotation_threshold: float = 1.0
     gamma_min_drag_fraction: float = 0.05
     release_margin_steps: int = 100
+
+    def __post_init__(self) -> None:
+        require_positive(self, "rotation_threshold", "deg")
+        require_positive(self, "gamma_min_drag_fraction", "1", allow_zero=True)
+        require_whole_number(self, "release_margin_steps", minimum=0)
 
 
 class ForcingProtocol(Enum):
@@ -140,7 +154,7 @@ class ForcingSettings:
     moment_tolerance: float = 2e-4
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "protocol", ForcingProtocol(self.protocol))
+        require_enums(self)
         positive = ("oscillation_period", "release_window", "steadiness_window", "stress_tolerance",
                     "flux_tolerance", "max_hold_time", "moment_tolerance")
         for name in positive:
@@ -217,6 +231,37 @@ class IncipientMotionCase:
     snapshot_interval: int = 0
     coupling: CouplingSettings | None = None
     advection_rate: AdvectionRate = AdvectionRate.SEMI_LAGRANGIAN
+
+    def __post_init__(self) -> None:
+        require_enums(self)
+        for name, kind in (("contact", ContactParameters), ("pressure", PressureSettings),
+                           ("settling", SettlingSettings), ("onset", OnsetRule), ("forcing", ForcingSettings)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"IncipientMotionCase.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.coupling is not None and not isinstance(self.coupling, CouplingSettings):
+            raise ValueError(f"IncipientMotionCase.coupling must be a CouplingSettings or None, got {self.coupling!r}")
+        for name, unit in (("particle_diameter", "m"), ("bed_diameter_ratio", "1"), ("fluid_density", "kg/m³"),
+                           ("kinematic_viscosity", "m²/s"), ("gravity", "m/s², the magnitude |g|"),
+                           ("domain_length", "particle diameters"), ("domain_height", "particle diameters"),
+                           ("courant_number", "1"), ("viscous_number", "1")):
+            require_positive(self, name, unit)
+        require_positive(self, "pressure_drop_ratio", "1", allow_zero=True)
+        s = self.specific_gravity
+        if not (isinstance(s, numbers.Real) and math.isfinite(s) and s > 1.0):
+            raise ValueError(f"IncipientMotionCase.specific_gravity must be a finite number > 1 [1] (a grain heavier "
+                             f"than the fluid, or it cannot rest in its pocket), got {self.specific_gravity!r}")
+        if self.time_step is not None:
+            require_positive(self, "time_step", "s")
+        gap = self.initial_gap  # a small overlap (< the contact's overlap limit) may start a grain already pressed in
+        if not (isinstance(gap, numbers.Real) and math.isfinite(gap) and gap > -self.contact.overlap_limit):
+            raise ValueError(f"IncipientMotionCase.initial_gap must be a finite number > "
+                             f"−{self.contact.overlap_limit:g} (the contact's overlap_limit) [particle diameters], "
+                             f"got {gap!r}")
+        require_whole_number(self, "cells_per_diameter")
+        require_whole_number(self, "bed_particles", minimum=2)
+        require_whole_number(self, "pocket")
+        require_whole_number(self, "forcing_steps")
+        require_whole_number(self, "snapshot_interval", minimum=0)
 
 
 TIME_SERIES_UNITS: dict[str, str] = {

@@ -23,7 +23,7 @@ from ..boundary import BoundaryConditions, Side
 from ..coupled_simulation import CoupledSimulation, Recorder
 from ..coupling import CouplingScheme, advection_splitting_for
 from ..grid import Grid, whole_cells
-from ..parameters import AdvectionRate, FluidProperties, PressureSettings, SolverSettings
+from ..parameters import AdvectionRate, FluidProperties, PressureSettings, SolverSettings, require_enums
 from ..rigid_constraint import CouplingSettings, WallShearModel
 from ..scene import Disc, Scene
 from .incipient_diagnostics import particle_reynolds, velocity_scale as velocity_scale_of
@@ -67,6 +67,9 @@ class SettlingDiscCase:
     sub_grid_time_scale: float | None = None
     advection_rate: AdvectionRate = AdvectionRate.SEMI_LAGRANGIAN
     wall_shear: WallShearModel = CouplingSettings().wall_shear
+
+    def __post_init__(self) -> None:
+        require_enums(self)
 
     @property
     def spacing(self) -> float:

@@ -33,7 +33,7 @@ from ..boundary import BoundaryConditions, BoundaryKind, Side
 from ..coupled_simulation import CoupledSimulation
 from ..coupling import CouplingScheme, advection_splitting_for
 from ..grid import Grid
-from ..parameters import AdvectionRate, FluidProperties, PressureSettings, SolverSettings
+from ..parameters import AdvectionRate, FluidProperties, PressureSettings, SolverSettings, require_enums
 from ..particles import mixture_momentum, volume_fraction
 from ..rigid_constraint import CouplingSettings, WallShearModel
 from ..scene import Disc, Motion, Scene, UniformFlow
@@ -74,6 +74,9 @@ class PeriodicSettlingCase:
     diameter: float = 0.0025
     particle_density: float = 1250.0
     fluid: FluidProperties = field(default_factory=lambda: BENCHMARK_FLUID)
+
+    def __post_init__(self) -> None:
+        require_enums(self)
 
     @property
     def submerged_weight(self) -> float:
@@ -173,6 +176,9 @@ class ChannelFrameCase:
     diameter: float = 0.0025
     particle_density: float = 1250.0
     fluid: FluidProperties = field(default_factory=lambda: BENCHMARK_FLUID)
+
+    def __post_init__(self) -> None:
+        require_enums(self)
 
     @property
     def speed(self) -> float:

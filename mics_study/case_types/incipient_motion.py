@@ -128,7 +128,7 @@ class IncipientMotionCaseSpec(CouplingOptionsSpec):
     model_config = MODEL_CONFIG
 
     particle_diameter: Number = Field(_CORE_CASE.particle_diameter, gt=0, description="Mobile-disc diameter d [m] (paper 0.01).")
-    specific_gravity: Number = Field(_CORE_CASE.specific_gravity, gt=0, description="Specific gravity s = σ/ρ_f [1] of mobile and bed discs (paper 2.5).")
+    specific_gravity: Number = Field(_CORE_CASE.specific_gravity, gt=1, description="Specific gravity s = σ/ρ_f [1] of mobile and bed discs (paper 2.5); > 1, a grain that can rest in its pocket.")
     bed_diameter_ratio: Number = Field(_CORE_CASE.bed_diameter_ratio, gt=0, description="Bed-disc over mobile-disc diameter K/d [1] (paper 1).")
     fluid_density: Number = Field(_CORE_CASE.fluid_density, gt=0, description="Fluid density ρ_f [kg/m³].")
     kinematic_viscosity: Number = Field(_CORE_CASE.kinematic_viscosity, gt=0, description="Kinematic viscosity ν [m²/s].")
