@@ -56,15 +56,21 @@ def test_a_held_disc_gets_the_free_discs_inertial_force_in_the_papers_order():
     assert runs[-1].fluid_force_ratio < 0.75 * HELD_FORCE_RATIO  # 27 % below the held-body value
 
 
-@pytest.mark.xfail(strict=True, reason="measured at 16 cells per d, s = 2.5: held disc 1.47 (paper's order) and 1.71 "
-                   "(rigid predictor) against 2 ρ_f V a; free disc b/a 0.589 and 0.683 against 0.571 "
-                   "(docs/validation.md §4.5)")
+@pytest.mark.xfail(strict=True, reason="measured at 16 cells per d, s = 2.5: held disc F/(2 ρ_f V a) − 1 = −26.4 % "
+                   "(paper's order) and −14.6 % (rigid predictor) (docs/validation.md §4.5)")
 @pytest.mark.parametrize("scheme", [CouplingScheme.PAPER, CouplingScheme.RIGID_PREDICTOR], ids=lambda s: s.value)
-def test_held_and_free_discs_both_get_the_potential_flow_inertia(scheme):
+def test_held_disc_gets_the_potential_flow_inertia(scheme):
     """What a coupling that treats held particles as rigid in the projection gives; these two schemes do not."""
     held = first_step(AcceleratedDiscCase(2.5, 16, held=True, scheme=scheme))
-    free = first_step(AcceleratedDiscCase(2.5, 16, scheme=scheme))
     assert held.fluid_force_ratio == pytest.approx(HELD_FORCE_RATIO, rel=0.05)
+
+
+@pytest.mark.xfail(strict=True, reason="measured at 16 cells per d, s = 2.5: free disc (b/a)/(2/(s + 1)) − 1 = +19.5 % "
+                   "with the rigid predictor (docs/validation.md §4.5)")
+def test_free_disc_gets_the_potential_flow_inertia_with_the_rigid_predictor():
+    """The rigid predictor's free disc. (The paper's order's free disc, +3.1 % at 16 cells per d, converges to the
+    potential-flow value at first order: the test above.)"""
+    free = first_step(AcceleratedDiscCase(2.5, 16, scheme=CouplingScheme.RIGID_PREDICTOR))
     assert free.acceleration_ratio == pytest.approx(free_acceleration_ratio(2.5), rel=0.05)
 
 

@@ -21,27 +21,45 @@ from coupled_measurements import neutral_disc, resting_disc  # noqa: E402
 from mics_core.cases.fixed_cylinder import FixedCylinderCase, run  # noqa: E402
 from mics_core.coupling import CouplingScheme  # noqa: E402
 from mics_core.parameters import GravityPlacement  # noqa: E402
+from mics_core.rigid_constraint import CouplingSettings  # noqa: E402
 
 
 # -- a disc resting on fixed discs in still water ------------------------------------------------
 @pytest.mark.parametrize("scheme", list(CouplingScheme))
 def test_resting_disc_particle_equation_gravity_stays_put(scheme):
-    """Default gravity placement: the submerged weight is in eq. (13) only, so a disc resting in its
-    pocket feels (next to) no fluid force and its two contacts carry F_G. Measured: drift ~1e-11 d,
-    fluid force ~1e-9 F_G, spurious speeds ~3e-8 √(g d) (contact micro-vibration only)."""
+    """Default gravity placement: the submerged weight is in eq. (13) only, so a disc resting in its pocket feels (next
+    to) no fluid force and its two contacts carry F_G (issue criterion: drift < 1e-4 d, fluid force < 1 % of F_G).
+    The bounds below are far tighter: drift and force are set by the coupling's own tolerances, not by the flow.
+    Measured over 1000 steps after 0.04 s of settling, PAPER / RIGID_PREDICTOR / CONSTRAINED: drift 1.5e-11 / 4.2e-11 /
+    4.1e-10 d, mean vertical fluid force 4.0e-10 / 1.3e-7 / 1.1e-5 F_G, largest flow speed 2.7e-8 / 9.6e-9 / 8.7e-5
+    √(g d) (docs/validation.md §7.3)."""
     r = resting_disc(GravityPlacement.PARTICLE_EQUATION, time_step=2e-4, settle_time=0.04, hold_steps=1000,
                      scheme=scheme)
-    assert r["drift"] < 1e-4
-    assert abs(r["fluid"][1]) < 0.01 and abs(r["fluid"][0]) < 0.01
-    assert r["contact"][1] == pytest.approx(1.0, abs=0.01)
-    assert abs(r["contact"][0]) < 0.01
+    assert r["drift"] < 1e-8
+    # the constrained coupling accepts a body velocity whose residual force is below force_tolerance = 1e-4 F_G
+    force_bound = 1e-4 if scheme is CouplingScheme.CONSTRAINED else 1e-6
+    assert abs(r["fluid"][1]) < force_bound and abs(r["fluid"][0]) < force_bound
+    assert r["contact"][1] + r["fluid"][1] == pytest.approx(1.0, abs=1e-6)  # the contacts carry the rest of F_G
+    assert abs(r["contact"][0]) < force_bound
     if scheme is CouplingScheme.CONSTRAINED:
-        # measured: max 1.5e-5, rms 9.7e-7 (final 1.2e-6) √(g d), particle speed 3.3e-8 √(g d): the body-velocity
-        # iteration stops at a residual force of 1e-4 F_G (CouplingSettings.force_tolerance), i.e. velocity
-        # noise of ~4e-7 √(g d) per step, which stirs the pocket (PAPER: 2.7e-8 max, RIGID_PREDICTOR 9.6e-9)
-        assert r["max_speed"] < 1e-4 and r["rms_speed"] < 1e-5
+        # that residual is the same every step while the grain rests, so it stirs a slow current that grows with
+        # time (8.7e-5 √(g d) after these 1000 steps, 3.5e-4 after 8000); it scales with the force tolerance, which
+        # the next test shows
+        assert r["max_speed"] < 2e-4
     else:
-        assert r["max_speed"] < 1e-5  # spurious velocity, in √(g d)
+        assert r["max_speed"] < 1e-6  # spurious velocity, in √(g d)
+
+
+def test_resting_disc_spurious_current_is_the_body_velocity_tolerance():
+    """The constrained coupling's current around a resting grain (previous test) comes from the body-velocity
+    iteration's force tolerance, not from the flow solve: at force_tolerance 1e-6 (100 times tighter) and a velocity
+    tolerance of 1e-5, measured drift 4e-10 d, fluid force −4.8e-9 F_G and largest speed 1.4e-8 √(g d) (against 1.1e-5
+    F_G and 8.7e-5 √(g d) at the default; 1e-5 alone gives 1.1e-6 F_G and 8.6e-6 √(g d))."""
+    tight = CouplingSettings(force_tolerance=1e-6, velocity_tolerance=1e-5)
+    r = resting_disc(GravityPlacement.PARTICLE_EQUATION, time_step=2e-4, settle_time=0.04, hold_steps=1000,
+                     scheme=CouplingScheme.CONSTRAINED, coupling=tight)
+    assert abs(r["fluid"][1]) < 1e-7 and abs(r["fluid"][0]) < 1e-7
+    assert r["max_speed"] < 1e-6
 
 
 @pytest.mark.pinned
@@ -118,14 +136,16 @@ def test_neutral_disc_started_at_rest_conserves_momentum(neutral_disc_from_rest,
     assert r["particle_velocity"][0] == pytest.approx(r["expected"], abs=1e-3)
 
 
-def test_resting_disc_grid_gravity_rigid_predictor_measured_support():
-    """RIGID_PREDICTOR with gravity on the grid: the spurious upward support drops from +0.156 F_G to
-    +0.043 F_G (measured, Δt = 2e-4 s, 8 cells per d); forces balance, the disc stays put."""
+@pytest.mark.pinned
+def test_resting_disc_grid_gravity_rigid_predictor_measured_support(pinned):
+    """RIGID_PREDICTOR with gravity on the grid: the spurious upward support is smaller than the paper's order's (the
+    pinned numbers, tests/data/pinned.json; Δt = 2e-4 s, 8 cells per d); forces balance, the disc stays put."""
     r = resting_disc(GravityPlacement.GRID, time_step=2e-4, settle_time=0.04, hold_steps=1000,
                      scheme=CouplingScheme.RIGID_PREDICTOR)
-    assert r["drift"] < 1e-4
-    assert r["contact"][1] + r["fluid"][1] + r["body"][1] == pytest.approx(0.0, abs=0.01)
-    assert r["fluid"][1] == pytest.approx(0.043, abs=0.01)
+    assert r["drift"] < 1e-6
+    assert r["contact"][1] + r["fluid"][1] + r["body"][1] == pytest.approx(0.0, abs=1e-6)
+    assert 0.0 < r["fluid"][1] < pinned.value("resting_disc.grid_gravity.paper.fluid_force_y")
+    pinned.check("resting_disc.grid_gravity.rigid_predictor.fluid_force_y", r["fluid"][1])
 
 
 # -- fixed cylinder: force variants and density (slow) -------------------------------------------

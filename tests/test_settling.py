@@ -80,8 +80,9 @@ def test_held_frame_has_the_stokes_drag_of_a_cylinder_between_walls():
     form: Faxén's drag of a cylinder translating midway between two walls, F/(μ U) = 10.558. It checks the frame's
     walls and confinement without any drag table. Measured at Re = 0.1, 8 cells per d: −0.22 % with the continuous
     wall shear (the default); −2.1 % with the cell wall shear, converging at second order (−0.94 % at 12, −0.51 % at
-    16, Richardson limit +0.05 %; docs/validation.md §7.4). The inertial correction at Re = 0.1 is ≈ +0.03 %."""
-    assert abs(_frame_stokes_error(8)) < 0.03
+    16, Richardson limit +0.05 %; docs/validation.md §7.4). The inertial correction at Re = 0.1 is ≈ +0.03 %. The
+    bound, 0.5 %, is the default model's accuracy at this resolution, not a looser one that the cell model would pass."""
+    assert abs(_frame_stokes_error(8)) < 0.005
 
 
 @pytest.mark.slow

@@ -354,12 +354,29 @@ def test_torn_result_file_is_not_a_finished_case(tmp_path, reference_tables):
 # ---------------------------------------------------------------------------------------------- timeouts, paths, modules
 
 
-def test_case_that_finishes_at_its_timeout_is_done_once(tmp_path):
-    # the case process writes its result after its imports (2.0–2.7 s measured on a loaded 2-core machine), then
-    # lingers 30 s: the timeout must fall after the result, or the case (correctly) times out before finishing
-    spec = study_file(tmp_path, "edge", [1.0], timeout=8.0, retries=1)
+def test_case_that_finishes_at_its_timeout_is_done_once(tmp_path, monkeypatch):
+    """A case process that wrote its result and is then killed at its time limit counts as done, once, and leaves no
+    temporary file. The limit is made to fall right after the result is written (the wait raises the timeout as soon
+    as result.json exists) instead of by a clock, which the case's start-up on a loaded machine would race."""
+    import mics_study.execution as execution
+
     directory = tmp_path / "runs-edge"
-    result = run_to_end(spec, "run_lingering", env=environment(MICS_FAKE_LINGER="30"))
+    spec = study_file(tmp_path, "edge", [1.0], timeout=600.0, retries=1)
+    monkeypatch.setenv("MICS_FAKE_LINGER", "60")  # the case process outlives its result
+    timed_out = []
+
+    def timeout_once_the_result_exists(process, timeout, owner):
+        deadline = time.monotonic() + 120.0
+        while process.poll() is None and time.monotonic() < deadline:
+            if any(directory.glob("cases/*/result.json")):
+                timed_out.append(True)
+                raise subprocess.TimeoutExpired(process.args, timeout)
+            time.sleep(0.02)
+        return process.wait()
+
+    monkeypatch.setattr(execution, "_wait_while_owned", timeout_once_the_result_exists)
+    result = run_here(spec, "run_lingering")
+    assert timed_out == [True], "the case process ended before its result was written: the fake did not linger"
     assert result.returncode == 0, result.stdout + result.stderr
     assert "(1 done, 0 failed)" in result.stdout
     (case,) = cases_of(directory)
@@ -371,9 +388,23 @@ def test_case_that_finishes_at_its_timeout_is_done_once(tmp_path):
     assert_invariants(directory, {})
 
 
+def _private_mounts() -> bool:
+    """Whether this process may make a private read-only bind mount (root with the mount capability, not merely uid 0
+    in a container without it)."""
+    if os.geteuid() != 0 or not shutil.which("unshare"):
+        return False
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as scratch:
+        probe = subprocess.run(["unshare", "-m", "sh", "-c", 'mount --bind "$1" "$1" && mount -o remount,bind,ro "$1" "$1"',
+                                "sh", scratch], capture_output=True, text=True)
+    return probe.returncode == 0
+
+
 def read_only(directory: Path, command: list[str]) -> subprocess.CompletedProcess:
-    """Run ``command`` with ``directory`` read-only: a private read-only bind mount as root, else chmod."""
-    if os.geteuid() == 0 and shutil.which("unshare"):
+    """Run ``command`` with ``directory`` read-only: a private read-only bind mount where that is allowed, else chmod
+    (which does not stop root: the caller's probe then finds the directory writable and skips)."""
+    if _private_mounts():
         script = 'mount --bind "$1" "$1" && mount -o remount,bind,ro "$1" "$1" && shift && exec "$@"'
         return subprocess.run(["unshare", "-m", "sh", "-c", script, "sh", str(directory), *command], capture_output=True, text=True)
     modes = {path: path.stat().st_mode for path in [directory, *directory.rglob("*")] if path.is_dir()}
@@ -391,7 +422,8 @@ def test_read_only_study_directory_gives_one_line_errors(tmp_path, reference_tab
     before = results(directory)
     probe = read_only(directory, ["sh", "-c", f"touch {directory}/probe"])
     if probe.returncode == 0:
-        pytest.skip("cannot make a directory read-only here")
+        pytest.skip("cannot make a directory read-only here (root without the mount capability)")
+    assert "Read-only file system" in probe.stderr or "Permission denied" in probe.stderr, probe.stderr
     run = read_only(directory, cli_command(spec, "run"))
     assert run.returncode == 2 and TRACEBACK not in run.stderr, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "cannot write" in run.stderr

@@ -176,7 +176,7 @@ def test_timeout_kills_the_case_process_and_retries(tmp_path):
     elapsed = time.monotonic() - clock
     assert result.exit_code == 1
     assert "[timeout]" in result.output
-    assert elapsed < 15.0
+    assert elapsed < 60.0  # an attempt that was not killed would sleep 60 s: this proves the kill on any machine
     (case,) = case_dirs(tmp_path / "runs-slow")
     status = json.loads((case / "status.json").read_text())
     assert status["attempts"] == 2 and status["error"]["kind"] == "timeout"

@@ -64,8 +64,12 @@ def test_summary_schema_and_dtypes(study_directory):
     # Fake: no onset below its critical ratio 0.4, onset otherwise; D* columns named unambiguously.
     assert not summary.loc[summary["pressure_drop_ratio"] == 0.3, "rolling_onset_reached"].any()
     assert summary.loc[summary["pressure_drop_ratio"] > 0.4, "rolling_onset_reached"].all()
-    row = summary.iloc[0]
-    assert row["t_C1_normalised"] == pytest.approx(row["t_C1"] / math.sqrt(row["particle_diameter"] / row["gravity"])) or math.isnan(row["t_C1"])
+    onset = summary[summary["pressure_drop_ratio"] == 1.2]  # cases with an onset, one per grid
+    assert len(onset) == 3
+    for row in onset.itertuples():
+        assert math.isfinite(row.t_C1) and row.t_C1 > 0.0
+        assert row.t_C1_normalised == pytest.approx(row.t_C1 / math.sqrt(row.particle_diameter / row.gravity), rel=1e-12)
+    assert summary.loc[summary["pressure_drop_ratio"] == 0.3, "t_C1"].isna().all()  # no onset: NaN, not 0
     grain = 0.01 * (9.8 * 1.5 / 1e-12) ** (1 / 3)
     assert summary["dimensionless_grain_size"].iloc[0] == pytest.approx(grain)
     assert summary["galileo"].iloc[0] == pytest.approx(math.sqrt(1.5 * 9.8 * 0.01**3) / 1e-6)

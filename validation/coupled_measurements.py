@@ -31,12 +31,15 @@ from mics_core.coupled_simulation import CoupledSimulation
 from mics_core.coupling import CouplingScheme
 from mics_core.grid import Grid
 from mics_core.parameters import ContactParameters, FluidProperties, GravityPlacement, SolverSettings
+from mics_core.rigid_constraint import CouplingSettings
 from mics_core.scene import Disc, Scene, UniformFlow
 
 
 def resting_disc(placement: GravityPlacement, time_step: float = 2e-4, cells: int = 8, settle_time: float = 0.04,
-                 hold_steps: int = 1000, scheme: CouplingScheme = CouplingScheme.PAPER) -> dict:
-    """Measure the resting disc (module docstring). Forces in F_G, speeds in √(g d), drift in d."""
+                 hold_steps: int = 1000, scheme: CouplingScheme = CouplingScheme.PAPER,
+                 coupling: CouplingSettings | None = None) -> dict:
+    """Measure the resting disc (module docstring). Forces in F_G, speeds in √(g d), drift in d. ``coupling``: the
+    constrained coupling's settings (None: its defaults)."""
     contact = ContactParameters()
     probe = IncipientMotionCase(cells_per_diameter=cells)
     weight = (probe.specific_gravity - 1) * probe.fluid_density * probe.gravity * math.pi * probe.particle_diameter**2 / 4
@@ -45,7 +48,8 @@ def resting_disc(placement: GravityPlacement, time_step: float = 2e-4, cells: in
                                gravity_placement=placement, time_step=time_step)
     s = build(case)
     settings = SolverSettings(time_step=time_step, gravity_placement=placement)
-    simulation = CoupledSimulation(incipient_scene(case, s).with_changes(settings=settings, contact=contact))
+    simulation = CoupledSimulation(incipient_scene(case, s).with_changes(settings=settings, contact=contact,
+                                                                         coupling=coupling))
     flow, p = simulation.state, simulation.particles
     m = s.mobile_index
     d = p.diameter[m]
