@@ -33,6 +33,20 @@ INTERRUPTED = 130
 CASE_TYPE_HELP = f"With --case: the case type, one of {', '.join(registry.CASE_TYPES)} (default {registry.DEFAULT_CASE_TYPE})."
 
 
+def _count(number, noun: str) -> str:
+    """``1 case``, ``3 cases``."""
+    return f"{number} {noun}{'' if number == 1 else 's'}"
+
+
+def _standalone_case_type(case: bool, case_type: str | None, study_note: str) -> str:
+    """The ``--case-type`` of a command that takes ``--case`` (default :data:`registry.DEFAULT_CASE_TYPE`); exits with
+    an error if it is given without ``--case``, where it would be ignored."""
+    if case_type is not None and not case:
+        _echo_error(f"--case-type applies to a standalone case and needs --case ({study_note})")
+        raise typer.Exit(SPEC_ERROR)
+    return case_type or registry.DEFAULT_CASE_TYPE
+
+
 def _echo_error(line: str) -> None:
     typer.echo(spec_module.cap_line(line), err=True)
 
@@ -108,8 +122,8 @@ def run(
         typer.echo(f"{report.name}: all {report.total} cases already finished ({report.already_done} done, "
                    f"{len(report.failures)} failed); nothing new to run. Directory: {report.directory}")
     else:
-        typer.echo(f"{report.name}: ran {report.ran} cases in {report.elapsed_seconds:.1f} s ({report.succeeded} done, "
-                   f"{report.ran - report.succeeded} failed); {report.already_done} were already done. Directory: {report.directory}")
+        typer.echo(f"{report.name}: ran {_count(report.ran, 'case')} in {report.elapsed_seconds:.1f} s ({report.succeeded} done, "
+                   f"{report.ran - report.succeeded} failed); {report.already_done} already done. Directory: {report.directory}")
     if report.tables_rebuilt_stale and not report.tables_error:
         typer.echo("the tables were out of date (or unreadable) and have been rebuilt from the case directories")
     for line in report.search_lines:
@@ -133,13 +147,14 @@ def run(
 def validate(
     spec: Path = typer.Argument(..., help="Study YAML (or, with --case, a standalone case YAML)."),
     case: bool = typer.Option(False, "--case", help="SPEC is a standalone case, not a study."),
-    case_type: str = typer.Option("incipient_motion", "--case-type", help=CASE_TYPE_HELP),
+    case_type: Optional[str] = typer.Option(None, "--case-type", help=CASE_TYPE_HELP),
     force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """Check a study (or case) without running anything; exit code 2 if invalid.
 
     Example: mics-study validate studies/threshold.yaml
     """
+    case_type = _standalone_case_type(case, case_type, "a study names its case type in its case_type key")
     if case:
         try:
             model = spec_module.load_case_spec(spec, case_type)
@@ -178,7 +193,7 @@ def _size_line(study) -> str:
 @app.command()
 def plan(
     spec: Path = typer.Argument(..., help="Study YAML."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Study directory to compare with (default: runs/<study name>)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Study directory to compare with (default: output.directory or runs/<study name>)."),
     force: bool = typer.Option(False, "--force", help=FORCE_HELP),
 ) -> None:
     """List the cases of a study: which are done, which will run.
@@ -222,7 +237,7 @@ def status(directory: Path = typer.Argument(..., help="Study directory.")) -> No
     for item in summary["running"]:
         typer.echo(f"  running {item['case_id']} on {item['host']} (pid {item['pid']}), step {item['step']}/{item['total']}")
     for item in summary["failures"]:
-        typer.echo(spec_module.cap_line(f"  failed {item['case_id']} [{item['kind']}] after {item['attempts']} attempts: {item['message']}"))
+        typer.echo(spec_module.cap_line(f"  failed {item['case_id']} [{item['kind']}] after {_count(item['attempts'], 'attempt')}: {item['message']}"))
     search = summary.get("search")
     if search:
         for group in search.get("groups", []):
@@ -234,7 +249,7 @@ def status(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 
 @app.command()
 def tables(directory: Path = typer.Argument(..., help="Study directory.")) -> None:
-    """Rebuild the tables (Parquet + CSV + units) from the case directories.
+    """Rebuild the tables (in the study's output.formats, Parquet and/or CSV, with a units file) from the case directories.
 
     Example: mics-study tables runs/threshold
     """
@@ -293,12 +308,13 @@ def report(directory: Path = typer.Argument(..., help="Study directory.")) -> No
 @app.command()
 def schema(
     case: bool = typer.Option(False, "--case", help="Print the schema of a standalone case instead of a study."),
-    case_type: str = typer.Option("incipient_motion", "--case-type", help=CASE_TYPE_HELP),
+    case_type: Optional[str] = typer.Option(None, "--case-type", help=CASE_TYPE_HELP),
 ) -> None:
     """Print the JSON schema of a study YAML (or of a case YAML with --case).
 
     Example: mics-study schema > study.schema.json   (mics-study schema --case --case-type fixed_cylinder)
     """
+    case_type = _standalone_case_type(case, case_type, "the study schema covers every case type")
     if case and case_type not in registry.CASE_TYPES:
         _echo_error(f"--case-type: unknown case type {case_type!r}; choose one of {', '.join(registry.CASE_TYPES)}")
         raise typer.Exit(SPEC_ERROR)

@@ -373,10 +373,12 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
         return []
     old_ids = [entry.get("case_id") for entry in previous["cases"] if isinstance(entry, dict)]
     new_ids = {case.case_id for case in planned}
-    new = [case.case_id for case in planned if case.case_id not in set(old_ids)]
+    added = [case.case_id for case in planned if case.case_id not in set(old_ids)]
+    reused = [case_id for case_id in added if case_state(case_directory(directory, case_id)) == "done"]
+    new = [case_id for case_id in added if case_id not in set(reused)]
     orphaned = [case_id for case_id in old_ids if isinstance(case_id, str) and case_id not in new_ids
                 and case_directory(directory, case_id).exists() and case_state(case_directory(directory, case_id)) == "done"]
-    if not new and not orphaned:
+    if not added and not orphaned:
         return []
     lines = []
     old_study = read_json(directory / "study.json")
@@ -391,7 +393,8 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
                    if before.get(key) != after.get(key)]
         if changed:
             lines.append("the base case changed since the last run: " + "; ".join(changed[:10]) + (" …" if len(changed) > 10 else ""))
-    lines.append(f"{len(new)} of {len(planned)} cases are new and will be computed")
+    lines.append(f"{len(new)} of {len(planned)} cases are new and will be computed"
+                 + (f"; finished under an earlier plan and reused: {len(reused)}" if reused else ""))
     if orphaned:
         shown = ", ".join(orphaned[:5]) + (" …" if len(orphaned) > 5 else "")
         lines.append(f"{len(orphaned)} finished cases of the previous plan are no longer in this study (orphaned: kept in "

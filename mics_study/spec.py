@@ -524,16 +524,21 @@ def _canonical_value(value: Any) -> Any:
         return repr(value)
 
 
-def _duplicate_problems(study: StudySpec) -> list[Problem]:
-    """Values of one axis (or rows of zipped axes) that name the same case: an error, not a silent merge."""
+def _duplicate_problems(study: StudySpec, validated: dict[int, dict[int, Any]]) -> list[Problem]:
+    """Values of one axis (or rows of zipped axes) that name the same case: an error, not a silent merge.
+
+    Compared as the case model holds them (``validated``: axis index → value index → the validated value at the
+    axis's path), so ``1`` and ``1.0`` of a float parameter are one value, as in the case id; a value that failed
+    validation has its own error and is not compared."""
     problems = []
     for index, axis in enumerate(study.sweep.axes):
         seen: dict[str, int] = {}
-        for value_index, value in enumerate(axis.values):
+        for value_index, value in validated.get(index, {}).items():
             key = _canonical_value(value)
             if key in seen and len(axis_blocks_of(study, index)) == 1:
+                first = axis.values[seen[key]]
                 problems.append(Problem(f"sweep.axes[{index}].values[{value_index}]", (
-                    f"{_short(value)!r} repeats values[{seen[key]}] = {_short(axis.values[seen[key]])!r} "
+                    f"{_short(axis.values[value_index])!r} repeats values[{seen[key]}] = {_short(first)!r} "
                     f"(equal to {FLOAT_DIGITS} significant digits, the precision of case ids): the two would be one case; remove one")))
             seen.setdefault(key, value_index)
     for label, block in axis_blocks(study.sweep):
@@ -541,7 +546,9 @@ def _duplicate_problems(study: StudySpec) -> list[Problem]:
             continue
         rows: dict[str, int] = {}
         for row_index, row in enumerate(zip(*(study.sweep.axes[i].values for i in block))):
-            key = _canonical_value(list(row))
+            if not all(row_index in validated.get(i, {}) for i in block):
+                continue
+            key = _canonical_value([validated[i][row_index] for i in block])
             if key in rows:
                 where = "sweep.axes" if label is None else f"sweep.axes (group '{label}')"
                 problems.append(Problem(where, f"zipped row {row_index} repeats row {rows[key]} ({_short(list(row))!r}): the two would be one case; remove one"))
@@ -622,6 +629,7 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
     base_values = study.case.model_dump(mode="json")
     axes_ok = True
     seen: set[str] = set()
+    validated: dict[int, dict[int, Any]] = {}  # axis → value index → the value as the case model holds it
     for index, axis in enumerate(study.sweep.axes):
         where = f"sweep.axes[{index}]"
         if axis.path not in known:
@@ -647,6 +655,7 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
                 axes_ok = False
                 found_per_value.append((value_where, value, []))
                 continue
+            validated.setdefault(index, {})[value_index] = get_path(candidate.model_dump(mode="json"), axis.path)
             if len(axis_blocks_of(study, index)) > 1:
                 continue  # zipped: checked as part of its row below
             value_errors, _ = case_problems(candidate, force)
@@ -661,7 +670,7 @@ def study_problems(study: StudySpec, force: bool = False) -> tuple[list[Problem]
             where = "sweep.axes" if label is None else f"sweep.axes (group '{label}')"
             errors.append(Problem(where, f"zipped axes {[study.sweep.axes[i].path for i in block]} must have equal numbers of values, got {lengths}"))
             axes_ok = False
-    errors += _duplicate_problems(study)
+    errors += _duplicate_problems(study, validated)
     count = study_case_count(study) if axes_ok else 0
     if count > MAX_CASES and not force:
         errors.append(Problem("sweep", f"the sweep has {count} cases, more than the limit of {MAX_CASES}; split the study or pass --force"))

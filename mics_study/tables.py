@@ -58,7 +58,7 @@ from .columns import (  # noqa: F401 - re-exported
     long_frame as _long_frame,
     parameter_columns as _parameter_columns,
 )
-from .files import atomic_write_bytes, atomic_write_json, case_directory, case_state, load_time_series, read_case_record, read_json
+from .files import CaseFiles, atomic_write_bytes, atomic_write_json, case_directory, case_state, load_time_series, read_case_record, read_json
 
 PRIMARY_TABLES = {name: entry.primary_table for name, entry in registry.CASE_TYPES.items()}
 """Case type → the one-row-per-case table of its studies."""
@@ -376,6 +376,9 @@ def _usable_records(study_directory: Path, plan: Mapping[str, Any], kind: regist
         if record is None or not isinstance(record.get("case"), dict) or not isinstance(record.get("parameters"), dict):
             warnings.append(f"case {entry['case_id']}: case.json is unreadable; left out of the tables (run the study again to rewrite it)")
             continue
+        if record["state"] != "done" and CaseFiles(directory).result.exists():
+            warnings.append(f"case {entry['case_id']}: result.json is unreadable or incomplete; its results are left out "
+                            f"and it counts as not finished (run the study again to recompute it)")
         if record["time_series_path"]:
             try:
                 record["time_series"] = load_time_series(Path(record["time_series_path"]))

@@ -344,9 +344,14 @@ def test_torn_result_file_is_not_a_finished_case(tmp_path, reference_tables):
     spec, directory = finished_study(tmp_path, "torn")
     case = cases_of(directory)[1]
     (case / "result.json").write_text('{"events": {"t_C1"')
+    tables = subprocess.run([sys.executable, "-m", "mics_study.cli", "tables", str(directory)], capture_output=True,
+                            text=True)
+    assert tables.returncode == 0 and TRACEBACK not in tables.stderr, tables.stderr
+    warned = [line for line in tables.stderr.splitlines() if case.name in line]
+    assert len(warned) == 1 and "result.json is unreadable or incomplete" in warned[0], tables.stderr
     before = {k: v for k, v in results(directory).items() if k != case.name}
     again = run_here(spec, "run")
-    assert again.returncode == 0 and "ran 1 cases" in again.stdout, again.stdout + again.stderr
+    assert again.returncode == 0 and "ran 1 case " in again.stdout, again.stdout + again.stderr
     assert markers(case, "done") == 2 and all(markers(c, "done") == 1 for c in cases_of(directory) if c != case)
     assert_invariants(directory, before, reference_tables, unfinished=(case.name,))
 

@@ -102,6 +102,23 @@ def test_repeated_sweep_values_are_an_error(tmp_path):
     assert_refused(write(tmp_path, text), "sweep.axes[0].values[2]", "repeats values[0]")
 
 
+def test_an_integer_and_its_float_are_one_value(tmp_path):
+    """1 and 1.0 of a float parameter (and 8 and 8.0 of a whole-number one) name one case: validate used to count
+    three cases where plan made two."""
+    text = axes("- path: pressure_drop_ratio\n  values: [1, 1.0, 2]")
+    assert_refused(write(tmp_path, text), "sweep.axes[0].values[1]", "repeats values[0] = 1 ")
+    zipped = axes("- path: pressure_drop_ratio\n  values: [1, 1.0]\n  group: g\n"
+                  "- path: cells_per_diameter\n  values: [8, 8.0]\n  group: g")
+    assert_refused(write(tmp_path, zipped), "sweep.axes (group 'g')", "zipped row 1 repeats row 0")
+
+
+def test_values_of_the_wrong_type_are_not_also_called_repeats(tmp_path):
+    text = axes("- path: pressure_drop_ratio\n  values: ['a', 'a', 'a']")
+    assert_refused(write(tmp_path, text), "sweep.axes[0].values[2]", "valid number")
+    code, stdout, stderr = validate(write(tmp_path, text))
+    assert len(stderr.strip().splitlines()) == 3 and "repeats" not in stderr, stderr
+
+
 def test_long_name_is_refused_by_validate(tmp_path):
     assert_refused(write(tmp_path, BASE.replace("name: hostile", "name: " + "n" * 300)), "name", "at most 100 characters")
 

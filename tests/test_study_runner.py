@@ -164,7 +164,7 @@ def test_diverging_case_is_isolated_and_reported(tmp_path):
     again = run_cli(spec, "run_diverging")
     assert again.exit_code == 1 and "nothing new to run" in again.output and "--retry-failed" in again.output
     retried = run_cli(spec, "run_diverging", "--retry-failed")
-    assert retried.exit_code == 1 and "ran 1 cases" in retried.output
+    assert retried.exit_code == 1 and "ran 1 case " in retried.output
     case = next(c for c in case_dirs(directory) if json.loads((c / "case.json").read_text())["parameters"]["pressure_drop_ratio"] == 1.6)
     assert json.loads((case / "status.json").read_text())["attempts"] == 2
 
@@ -198,7 +198,7 @@ def test_stale_running_status_is_rerun(tmp_path):
     (case / "status.json").write_text(json.dumps({**status, "state": "running"}))
     assert runner_module.case_state(case) == "pending"
     result = run_cli(spec)
-    assert result.exit_code == 0 and "ran 1 cases" in result.output
+    assert result.exit_code == 0 and "ran 1 case " in result.output
     assert markers(case, "done") == 2
 
 
@@ -361,3 +361,18 @@ def test_changed_base_value_is_reported_with_new_and_orphaned_cases(tmp_path):
     assert "ran 2 cases" in result.stdout
     again = run_cli(spec)
     assert again.exit_code == 0 and "orphaned" not in again.stderr and "nothing new to run" in again.stdout
+
+
+def test_a_case_finished_under_an_earlier_plan_is_called_reused_not_new(tmp_path):
+    """A swept value changed and changed back: its case is finished in cases/ and is not computed again, so the
+    change report must not call it new."""
+    spec = study_file(tmp_path, "back", [0.8, 1.0], jobs=1)
+    assert run_cli(spec).exit_code == 0
+    original = spec.read_text()
+    spec.write_text(original.replace("[0.8, 1.0]", "[0.8, 1.2]"))
+    assert run_cli(spec).exit_code == 0
+    spec.write_text(original)
+    back = run_cli(spec)
+    assert back.exit_code == 0, back.output
+    assert "0 of 2 cases are new and will be computed; finished under an earlier plan and reused: 1" in back.stderr
+    assert "nothing new to run" in back.stdout

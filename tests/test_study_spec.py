@@ -218,3 +218,14 @@ def test_shipped_studies_are_valid():
     for name in names:
         loaded = spec_module.load_study(root / name)
         assert loaded.spec.name == name.removesuffix(".yaml")
+
+
+def test_schema_case_type_without_case_is_an_error_not_ignored():
+    from typer.testing import CliRunner
+
+    from mics_study.cli import app
+
+    result = CliRunner().invoke(app, ["schema", "--case-type", "scene"])
+    assert result.exit_code == 2 and "needs --case" in result.output
+    validate = CliRunner().invoke(app, ["validate", "studies/threshold.yaml", "--case-type", "scene"])
+    assert validate.exit_code == 2 and "needs --case" in validate.output
