@@ -113,7 +113,7 @@ def run(
     except KeyboardInterrupt:
         again = " ".join(["mics-study run", str(spec)] + (["--out", str(out)] if out is not None else [])
                          + (["--force"] if force else []))
-        _echo_error(f"interrupted: finished cases are kept, the cases that were running are left pending; "
+        _echo_error(f"interrupted: finished cases are kept (and in the tables), the cases that were running are left pending; "
                     f"`{again}` resumes them")
         raise typer.Exit(INTERRUPTED) from None
     for line in report.warnings:

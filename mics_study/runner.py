@@ -275,32 +275,38 @@ def run_study(spec, *, directory: Path | None = None, source: str | None = None,
         report.busy += result.busy
         return result
 
-    if spec.study_type == "threshold_search":
-        swept = swept_paths(spec) + [spec.search.parameter]
+    try:
+        if spec.study_type == "threshold_search":
+            swept = swept_paths(spec) + [spec.search.parameter]
 
-        def execute_round(planned: list) -> dict[str, tuple[str, Any]]:
-            _write_plan(directory, spec, list({**all_cases, **{c.case_id: c for c in planned}}.values()), swept)
-            execute(planned, f"{spec.name} (bisection)")
-            outcomes = {}
-            for case in planned:
-                files = CaseFiles(case_directory(directory, case.case_id))
-                error = (read_json(files.status) or {}).get("error") or {}
-                reason = f"{error.get('kind')}: {str(error.get('message', ''))[:200]}" if error else None
-                outcomes[case.case_id] = (case_state(files.directory), read_json(files.result), reason)
-            return outcomes
+            def execute_round(planned: list) -> dict[str, tuple[str, Any]]:
+                _write_plan(directory, spec, list({**all_cases, **{c.case_id: c for c in planned}}.values()), swept)
+                execute(planned, f"{spec.name} (bisection)")
+                outcomes = {}
+                for case in planned:
+                    files = CaseFiles(case_directory(directory, case.case_id))
+                    error = (read_json(files.status) or {}).get("error") or {}
+                    reason = f"{error.get('kind')}: {str(error.get('message', ''))[:200]}" if error else None
+                    outcomes[case.case_id] = (case_state(files.directory), read_json(files.result), reason)
+                return outcomes
 
-        def on_round(groups: list, planned: list) -> None:
+            def on_round(groups: list, planned: list) -> None:
+                atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
+
+            groups = threshold_module.run_threshold_search(spec, execute_round, on_round)
             atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
-
-        groups = threshold_module.run_threshold_search(spec, execute_round, on_round)
-        atomic_write_json(threshold_module.search_path(directory), threshold_module.search_document(spec, groups))
-        report.search_lines = threshold_module.describe(groups)
-        planned_all = list(all_cases.values())
-    else:
-        swept = swept_paths(spec)
-        planned_all = expand_study(spec)
-        _write_plan(directory, spec, planned_all, swept)
-        execute(planned_all, spec.name)
+            report.search_lines = threshold_module.describe(groups)
+            planned_all = list(all_cases.values())
+        else:
+            swept = swept_paths(spec)
+            planned_all = expand_study(spec)
+            _write_plan(directory, spec, planned_all, swept)
+            execute(planned_all, spec.name)
+    except KeyboardInterrupt:  # the cases that finished are kept: tabulate them before leaving (atomic writes)
+        if (directory / "plan.json").exists():
+            with contextlib.suppress(Exception):
+                tables_module.build_tables(directory, [])
+        raise
     _write_plan(directory, spec, planned_all, swept)
 
     for case in planned_all:

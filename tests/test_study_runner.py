@@ -121,7 +121,7 @@ def test_ctrl_c_says_what_is_kept_and_how_to_resume(tmp_path, monkeypatch):
     monkeypatch.setattr(runner_module, "run_study", interrupted)
     result = run_cli(spec)
     assert result.exit_code == 130
-    assert "interrupted: finished cases are kept" in result.output and f"mics-study run {spec}` resumes" in result.output
+    assert "interrupted: finished cases are kept (and in the tables)" in result.output and f"mics-study run {spec}` resumes" in result.output
     result = run_cli(spec, "run", "--out", str(tmp_path / "elsewhere"), "--force")
     assert f"`mics-study run {spec} --out {tmp_path / 'elsewhere'} --force` resumes" in result.output
 
@@ -376,3 +376,24 @@ def test_a_case_finished_under_an_earlier_plan_is_called_reused_not_new(tmp_path
     assert back.exit_code == 0, back.output
     assert "0 of 2 cases are new and will be computed; finished under an earlier plan and reused: 1" in back.stderr
     assert "nothing new to run" in back.stdout
+
+
+def test_ctrl_c_tabulates_the_cases_that_finished(tmp_path, monkeypatch):
+    """Interrupted after the first of two cases: that case is in the tables at once, not only after a resume."""
+    from mics_study import backends
+
+    real = backends.run_case_task
+    calls = []
+
+    def interrupt_the_second(*arguments, **keywords):
+        calls.append(arguments[0])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*arguments, **keywords)
+
+    monkeypatch.setattr(backends, "run_case_task", interrupt_the_second)
+    spec = study_file(tmp_path, "halfway", [0.8, 1.0], jobs=1)
+    result = run_cli(spec)
+    assert result.exit_code == 130 and "interrupted: finished cases are kept" in result.output
+    summary = read_table(tmp_path / "runs-halfway" / "tables" / "summary.parquet")
+    assert sorted(summary["status"]) == ["done", "pending"]
