@@ -390,6 +390,11 @@ def run_case_task(directory: str, reference: str, timeout: float | None = None, 
             status = read_status(files)
             attempts = int(status.get("attempts", 0))
             history = list(status.get("history", []))
+            if status.get("state") == "running" and attempts and not any(
+                    entry.get("attempt") == attempts for entry in history if isinstance(entry, dict)):
+                # we hold the lock, so the process of that attempt is gone (a kill, Ctrl-C, a power cut): record it
+                history.append({"attempt": attempts, "started": status.get("started"), "elapsed_seconds": None,
+                                "outcome": "interrupted"})
             started_all = time.monotonic()
             details: dict | None = None
             for attempt in range(retries + 1):

@@ -397,3 +397,18 @@ def test_ctrl_c_tabulates_the_cases_that_finished(tmp_path, monkeypatch):
     assert result.exit_code == 130 and "interrupted: finished cases are kept" in result.output
     summary = read_table(tmp_path / "runs-halfway" / "tables" / "summary.parquet")
     assert sorted(summary["status"]) == ["done", "pending"]
+
+
+def test_an_attempt_whose_process_died_is_recorded_as_interrupted(tmp_path):
+    """A kill leaves status.json at 'running' with no history entry for that attempt; the resume records it."""
+    spec = study_file(tmp_path, "died", [1.0], jobs=1)
+    assert run_cli(spec).exit_code == 0
+    (case,) = case_dirs(tmp_path / "runs-died")
+    (case / "result.json").unlink()
+    (case / "status.json").write_text(json.dumps({"case_id": case.name, "state": "running", "attempts": 1,
+                                                  "started": "2026-01-01T00:00:00Z", "history": []}))
+    assert run_cli(spec).exit_code == 0
+    status = json.loads((case / "status.json").read_text())
+    assert status["attempts"] == 2 and status["state"] == "done"
+    assert [entry["outcome"] for entry in status["history"]] == ["interrupted", "done"]
+    assert status["history"][0]["attempt"] == 1 and status["history"][0]["started"] == "2026-01-01T00:00:00Z"
