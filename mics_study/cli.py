@@ -233,9 +233,12 @@ def status(directory: Path = typer.Argument(..., help="Study directory.")) -> No
         _echo_error(f"error: {error}")
         raise typer.Exit(SPEC_ERROR) from None
     counts = summary["counts"]
-    typer.echo(f"{summary['study']}: {summary['total']} cases — " + ", ".join(f"{counts[k]} {k}" for k in ("done", "failed", "running", "pending")))
+    typer.echo(f"{summary['study']}: {_count(summary['total'], 'case')} — " + ", ".join(f"{counts[k]} {k}" for k in ("done", "failed", "running", "pending")))
     for item in summary["running"]:
-        typer.echo(f"  running {item['case_id']} on {item['host']} (pid {item['pid']}), step {item['step']}/{item['total']}")
+        worker = f"worker pid {item['pid']}" + (f", case process pid {item['case_pid']}" if item.get("case_pid") else "")
+        where = (f"{item['phase'] + ' ' if item.get('phase') else ''}step {item['step']}/{item['total']}"
+                 if item.get("step") is not None else "starting (no progress reported yet)")
+        typer.echo(f"  running {item['case_id']} on {item['host']} ({worker}), {where}")
     for item in summary["failures"]:
         typer.echo(spec_module.cap_line(f"  failed {item['case_id']} [{item['kind']}] after {_count(item['attempts'], 'attempt')}: {item['message']}"))
     search = summary.get("search")

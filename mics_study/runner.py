@@ -455,6 +455,7 @@ def study_status(directory: Path) -> dict[str, Any]:
         elif state == "running":
             progress = read_json(CaseFiles(case_dir).progress) or {}
             running.append({"case_id": entry["case_id"], "host": status.get("host"), "pid": status.get("pid"),
+                            "case_pid": status.get("case_pid"), "phase": progress.get("phase"),
                             "step": progress.get("step"), "total": progress.get("total")})
     return {"study": plan.get("study"), "study_type": plan.get("study_type"), "total": len(plan.get("cases", [])),
             "counts": counts, "failures": failures, "running": running,

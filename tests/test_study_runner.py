@@ -412,3 +412,22 @@ def test_an_attempt_whose_process_died_is_recorded_as_interrupted(tmp_path):
     assert status["attempts"] == 2 and status["state"] == "done"
     assert [entry["outcome"] for entry in status["history"]] == ["interrupted", "done"]
     assert status["history"][0]["attempt"] == 1 and status["history"][0]["started"] == "2026-01-01T00:00:00Z"
+
+
+def test_status_names_a_running_cases_worker_and_case_process(tmp_path):
+    from mics_study.files import CaseFiles, case_lock
+
+    spec = study_file(tmp_path, "busy", [1.0], jobs=1)
+    assert run_cli(spec).exit_code == 0
+    (case,) = case_dirs(tmp_path / "runs-busy")
+    (case / "result.json").unlink()
+    (case / "progress.json").unlink()
+    (case / "status.json").write_text(json.dumps({"case_id": case.name, "state": "running", "attempts": 1,
+                                                  "host": "node7", "pid": 111, "case_pid": 222, "history": []}))
+    with case_lock(CaseFiles(case).lock) as descriptor:
+        assert descriptor is not None
+        starting = cli.invoke(app, ["status", str(tmp_path / "runs-busy")])
+        (case / "progress.json").write_text(json.dumps({"phase": "forcing", "step": 40, "total": 400}))
+        stepping = cli.invoke(app, ["status", str(tmp_path / "runs-busy")])
+    assert f"running {case.name} on node7 (worker pid 111, case process pid 222), starting" in starting.output
+    assert "(worker pid 111, case process pid 222), forcing step 40/400" in stepping.output
