@@ -243,7 +243,12 @@ def parameter_paths(model: type[BaseModel] = IncipientMotionCaseSpec, prefix: st
 
 
 def unknown_path_message(path: str, known: typing.Iterable[str]) -> str:
-    close = difflib.get_close_matches(path, list(known), n=1, cutoff=0.6)
+    known = list(known)
+    inside = sorted(name for name in known if name.startswith(path + "."))
+    if inside:
+        shown = ", ".join(inside[:6]) + (", …" if len(inside) > 6 else "")
+        return f"'{path}' is a section, not a case parameter; sweep one of its parameters ({shown})"
+    close = difflib.get_close_matches(path, known, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return f"unknown case parameter '{path}'{hint}"
 

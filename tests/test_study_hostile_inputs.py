@@ -166,3 +166,8 @@ def test_zipped_pairs_are_checked_as_pairs(tmp_path):
     assert code == 0 and "2 cases" in stdout, stdout + stderr
     invalid = axes("- path: pressure_drop_ratio\n  values: [0.0, 1.02]\n- path: time_step\n  values: [2.0e-4, 1.0e-3]", "zip")
     assert_refused(write(tmp_path, invalid, "bad.yaml"), "sweep (pressure_drop_ratio=1.02, time_step=0.001)", "Courant number")
+
+
+def test_a_section_swept_as_a_parameter_is_named_a_section(tmp_path):
+    text = axes("- path: contact\n  values: [1, 2]")
+    assert_refused(write(tmp_path, text), "sweep.axes[0].path", "'contact' is a section, not a case parameter")
