@@ -446,8 +446,9 @@ def vorticity(velocity, grid: Grid) -> np.ndarray:
 def domain_momentum_x(velocity, density, grid: Grid) -> float:
     """P_x = Σ ρ u ΔV over interior cells [kg/s], i.e. kg·m/s of x-momentum per metre of span.
 
-    The mixture's x-momentum per unit span on the grid; particles contribute through their density
-    and rigid-body velocity in the covered cells (fixed discs have u = 0).
+    The one-fluid mixture's x-momentum per unit span on the grid, as the paper's order and the rigid predictor carry
+    it: particles contribute through their density and rigid-body velocity in the covered cells (fixed discs have
+    u = 0). Not the constrained coupling's momentum (:func:`mics_core.cases.incipient_motion.case_momentum_x`).
     """
     u = _interior_u(velocity, grid)
     rho = np.asarray(density, dtype=float)
@@ -488,7 +489,8 @@ def bed_shear_stress_momentum_budget(time, momentum_x, pressure_drop, height, le
     time : ndarray (n,)
         [s].
     momentum_x : ndarray (n,)
-        P_x(t) per unit span, e.g. from :func:`domain_momentum_x`.
+        P_x(t) per unit span in the coupling's representation
+        (:func:`mics_core.cases.incipient_motion.case_momentum_x`).
     pressure_drop : float or ndarray (n,)
         ΔP = G L [Pa].
     height, length : float
@@ -496,7 +498,8 @@ def bed_shear_stress_momentum_budget(time, momentum_x, pressure_drop, height, le
 
     Notes
     -----
-    dP_x/dt by :func:`numpy.gradient` (second order, one-sided at the ends). Steady plane Poiseuille
+    dP_x/dt by :func:`numpy.gradient` (central, second order inside; one-sided first order at the two ends, the
+    first and last rows). Steady plane Poiseuille
     flow with a free-slip lid gives τ_b = G H.
     """
     t = np.asarray(time, dtype=float)

@@ -31,6 +31,7 @@ from ..forcing import Forcing, Ramp, Sinusoid
 from ..grid import Grid, whole_cells
 from ..parameters import (AdvectionRate, ContactParameters, FluidProperties, GravityPlacement, PressureSettings,
                           SolverSettings, require_enums, require_positive, require_whole_number)
+from ..particles import mixture_momentum
 from ..rigid_constraint import CouplingSettings
 from ..scene import Scene, discs_from
 from ..simulation import SimulationDiverged
@@ -70,9 +71,9 @@ class SettlingSettings:
 
     def __post_init__(self) -> None:
         require_enums(self)
-        require_positive(self, "speed_tolerance", "1")
+        require_positive(self, "speed_tolerance", "√(g d)")
         require_positive(self, "hold_time", "√(d/g)", allow_zero=True)
-        require_positive(self, "max_time", "√(d/g)")
+        require_positive(self, "max_time", "s")
         if self.force_tolerance is not None:
             require_positive(self, "force_tolerance", "1")
 
@@ -264,6 +265,27 @@ class IncipientMotionCase:
         require_whole_number(self, "snapshot_interval", minimum=0)
 
 
+def case_momentum_x(simulation: CoupledSimulation) -> float:
+    """P_x [kg/s], the x-momentum of the fluid and the particles per metre of span, in the representation of the
+    simulation's coupling (docs/method.md §8, the bed-stress budget).
+
+    Constrained coupling: ρ_f Σ (u − α R) ΔV + Σ_k m_k u_k (:func:`mics_core.particles.mixture_momentum`). A partly
+    covered cell there holds the fluid's part and the body's part of its velocity side by side (u = φ + α R), so
+    Σ ρ u ΔV would count its fluid at the mixture density, and the density of a fixed disc, on which the flow does not
+    depend, would enter the budget. The paper's order and the rigid predictor carry the one-fluid mixture velocity:
+    Σ ρ u ΔV (:func:`~mics_core.cases.incipient_diagnostics.domain_momentum_x`). With every particle at rest the
+    constrained value is ρ_f Σ u ΔV (R = 0), computed so.
+    """
+    state, grid = simulation.state, simulation.grid
+    if simulation.coupling_scheme is not CouplingScheme.CONSTRAINED:
+        return _diag.domain_momentum_x(state.velocity, state.density, grid)
+    particles = simulation.particles
+    if not (particles.velocity.any() or particles.angular_velocity.any()):
+        return float(simulation.fluid.density * grid.interior(state.velocity[0]).sum() * grid.cell_volume)
+    return float(mixture_momentum(simulation.workspace.coverage, particles, state.velocity,
+                                  simulation.fluid.density)[0])
+
+
 TIME_SERIES_UNITS: dict[str, str] = {
     # name: unit — one row per forcing step; the contract between the run, io and mics_study.
     "step": "1",
@@ -274,7 +296,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "lift": "N/m",  # F_L = f_y
     "drag_equation_15": "N/m",  # x-component of the paper's eq. (15) from the same step
     "lift_equation_15": "N/m",  # its y-component
-    "drag_momentum_exchange": "N/m",  # x-component of the docs/method.md §8a momentum-exchange force
+    "drag_momentum_exchange": "N/m",  # §5.3 momentum-exchange force; the same as drag under the constrained coupling
     "lift_momentum_exchange": "N/m",  # its y-component
     "submerged_weight": "N/m",  # |F_G| = (σ − ρ_f) g π d²/4
     "drag_normalised": "1 (F_D/|F_G|)",
@@ -298,7 +320,7 @@ TIME_SERIES_UNITS: dict[str, str] = {
     "velocity_y": "m/s",
     "angle": "rad",
     "angular_velocity": "rad/s",
-    "momentum_x": "kg/s",  # domain x-momentum per metre of span, Σ ρ u ΔV (for the bed-stress budget)
+    "momentum_x": "kg/s",  # x-momentum of fluid and particles per metre of span (case_momentum_x; bed-stress budget)
     "bed_shear_stress": "Pa",
     "shields": "1",
     "pressure_outer_iterations": "1",
@@ -666,7 +688,7 @@ def run(case: IncipientMotionCase, output_path: str | Path | None = None, progre
             "position_x": centre[0], "position_y": centre[1],
             "velocity_x": particles.velocity[m, 0], "velocity_y": particles.velocity[m, 1],
             "angle": particles.angle[m], "angular_velocity": particles.angular_velocity[m],
-            "momentum_x": _diag.domain_momentum_x(state.velocity, state.density, grid),
+            "momentum_x": case_momentum_x(sim),
             "pressure_outer_iterations": fluid_report.outer_iterations,
             "pressure_inner_iterations": fluid_report.inner_iterations,
             "max_divergence": fluid_report.max_divergence, "max_courant": fluid_report.max_courant,
@@ -813,12 +835,12 @@ def _hold_until_steady(simulation: CoupledSimulation, case: IncipientMotionCase,
     criterion = SteadinessCriterion(settings.steadiness_window * tau, settings.stress_tolerance, settings.flux_tolerance)
     drive = setup.pressure_drop * grid.length_y  # ΔP H [N/m]
     times = [0.0]
-    momenta = [_diag.domain_momentum_x(simulation.state.velocity, simulation.state.density, grid)]
+    momenta = [case_momentum_x(simulation)]
     last = [SteadinessCheck(False, math.nan, math.nan)]
 
     def steady(sim, report) -> bool:
         times.append(sim.state.time)
-        momenta.append(_diag.domain_momentum_x(sim.state.velocity, sim.state.density, grid))
+        momenta.append(case_momentum_x(sim))
         if sim.state.step % settings.check_interval:
             return False
         last[0] = check_steadiness(np.asarray(times), np.asarray(momenta), drive, criterion)
@@ -884,7 +906,7 @@ def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCas
     times, momenta, drags, lifts, torques = [], [], [], [], []
     if simulation.last_report is not None:  # t = 0: the settled state (its last step), so the test can run at 2T
         times.append(0.0)
-        momenta.append(_diag.domain_momentum_x(simulation.state.velocity, simulation.state.density, grid))
+        momenta.append(case_momentum_x(simulation))
         drags.append(float(simulation.last_report.forces.fluid_force[m, 0]))
         lifts.append(float(simulation.last_report.forces.fluid_force[m, 1]))
         torques.append(float(simulation.last_report.forces.fluid_torque[m]))
@@ -896,7 +918,7 @@ def _hold_until_periodic(simulation: CoupledSimulation, case: IncipientMotionCas
 
     def periodic(sim, report) -> bool:
         times.append(sim.state.time)
-        momenta.append(_diag.domain_momentum_x(sim.state.velocity, sim.state.density, grid))
+        momenta.append(case_momentum_x(sim))
         drag, lift = (float(v) for v in report.forces.fluid_force[m])
         drags.append(drag), lifts.append(lift), torques.append(float(report.forces.fluid_torque[m]))
         if sim.state.time < ends[0] * period * (1.0 - 1e-12):
