@@ -3,12 +3,13 @@
 **[choice: reconstruction]** The original QSI formula (Ushijima et al. 2001) is not available;
 docs/method.md §4.1 reconstructs it as a directionally split semi-Lagrangian interpolation with a locally fitted
 6-point quintic (weights in :mod:`mics_core.kernels.advection_kernels`). Both velocity components
-are swept with the *frozen* uⁿ, vⁿ: first along one axis, ghosts refilled, then along the other;
-the order alternates every step (x first on even steps). The advection rate is
+are swept with the *frozen* uⁿ, vⁿ: first along one axis, ghosts refilled, then along the other; with
+``AdvectionSplitting.ALTERNATING`` (the paper's, used with ``coupling_scheme: paper``) the order alternates every step
+(x first on even steps). The advection rate is
 
     A = (u^swept − uⁿ) / Δt          [m/s²], shape (2, nx, ny).
 
-With ``AdvectionSplitting.SYMMETRIC`` (the constrained coupling's default, docs/method.md §4.1) the rate is the mean
+With ``AdvectionSplitting.SYMMETRIC`` (the default, docs/method.md §4.1) the rate is the mean
 of both orders, ½ (A_xy + A_yx), every step (:func:`symmetric_advection_rate`).
 
 Properties (tested): 5th-order convergence in 1D at fixed Courant number; |amplification| ≤ 1 for

@@ -17,7 +17,7 @@ Walls and inlets fix the normal face velocity and give ∂φ/∂n = 0 in the pre
 outflow side is a Dirichlet side for the pressure. All non-periodic sides are DEM contact planes.
 
 Ghost filling for cell-centre arrays (how each kind acts in QSI stencils and the viscous
-stencil, docs/method.md §4.1) is implemented in :mod:`mics_core.ghosts`.
+stencil, docs/method.md §7) is implemented in :mod:`mics_core.ghosts`.
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ Which rule ends a contact (``ContactParameters.contact_end``, docs/method.md §6
   e = exp(−πζ/√(1−ζ²)), with duration t_c = π/(ω₀√(1−ζ²)), ω₀ = √(k_n/m_eff)
   (docs/method.md §9.6, the zero-overlap columns). The friction limit is μ_c max(f_n, 0), so no tangential
   force acts during the tensile phase.
-* ``ContactEnd.FORCE`` (default, docs/method.md §6 "no attraction: clip at 0"): no attraction ever. The contact ends the first time f_n = k_nδ + η_nδ̇
+* ``ContactEnd.FORCE`` (default, docs/method.md §6 ``force``): no attraction ever. The contact ends the first time f_n = k_nδ + η_nδ̇
   returns to 0 while δ > 0 (on unloading); the pair is then marked *separated*: no force, ξ reset,
   not reported as active. A separated pair re-engages (f_n = k_nδ + η_nδ̇ > 0) only when the
   particles approach again (δ̇ > 0) while still overlapping, or as a new contact once δ has gone
@@ -64,7 +64,7 @@ linear δ(t) over the time in contact, τ found by linear interpolation of δ. T
 second order through the events and keeps the conservation properties. Measured restitution
 error (OVERLAP, impact speeds 0.1–1 m/s, three entry phases): e = 0.9 / 0.5 / 0.3 → −0.1 / −0.8 /
 −1.9 % at Δt_s = t_c/20 and −0.02 / −0.14 / −0.29 % at t_c/50 (second order); hence the default
-``substeps_per_contact = 50`` (docs/method.md §6 only asks for ≥ 20). **Free flight:** a fluid step with no
+``substeps_per_contact = 50`` (the study service accepts ≥ 20, docs/method.md §6). **Free flight:** a fluid step with no
 candidate pair at its start in which no mobile particle can move half the skin (|v| Δt + |a| Δt²/2, a the frozen
 external acceleration) cannot form a contact and is taken as one kick–drift–kick step of Δt — what its N sub-steps
 compute in exact arithmetic (round-off only; the report then gives 1 sub-step of Δt).
@@ -84,7 +84,7 @@ span, e = 0.3 (ζ = 0.3579), μ_c = 0.5, k_t/k_n = 2/7, tangential dashpot on. F
 s = 2.5 (m = 0.19635 kg/m): disc–disc pair (m_eff = m/2) t_c = 1.054e-3 s → Δt_s ≤ t_c/50 = 2.11e-5 s
 (10 sub-steps per fluid step of 2e-4 s); disc–wall or disc–fixed disc (m_eff = m) t_c = 1.491e-3 s
 (7 sub-steps per 2e-4 s when only one disc moves, as in the incipient-motion case). With the
-minimum of docs/method.md §6 of t_c/20 it would be 4 and 3.
+study service's minimum of t_c/20 (docs/method.md §6) it would be 4 and 3.
 """
 
 from __future__ import annotations

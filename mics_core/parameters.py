@@ -325,13 +325,13 @@ class ContactParameters:
     substeps : int or None
         Fixed number of contact sub-steps per fluid step; None picks Δt_s ≤ t_c/``substeps_per_contact``.
     contact_end : ContactEnd
-        Default FORCE: no attraction ever (docs/method.md §6 "clip at 0"). The nominal e then sets η_n by the
+        Default FORCE: no attraction ever (docs/method.md §6, rule ``force``). The nominal e then sets η_n by the
         formula above, and the measured binary restitution is the force-rule value of
         docs/method.md §9.6 (0.451 for ζ = 0.3, i.e. nominal e = 0.372); OVERLAP reproduces e exactly
         at the price of a short tensile dashpot phase (up to 0.08 F_G on an opening pocket contact).
     substeps_per_contact : float
         Minimum number of sub-steps per contact duration t_c of the lightest pair when ``substeps``
-        is None (default 50; docs/method.md §6 asks for at least 20 — 50 keeps the measured restitution within
+        is None (default 50; the study service accepts no fewer than 20, docs/method.md §6 — 50 keeps the measured restitution within
         0.3 % of e for e ≥ 0.3, see mics_core.contacts).
     overlap_limit : float
         Largest overlap δ/d [1] (d the smaller contact diameter 2(a + h) of the pair; the disc's for a wall) a run

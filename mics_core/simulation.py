@@ -1,7 +1,7 @@
 """The fluid run loop: time control, observers and guards around :func:`mics_core.step.step`.
 
-docs/method.md §3 ("every step must check max|u|Δt/Δx ≤ 1 and finite values; a violation stops the run with
-a clear error naming the step, the time and the limit"). The loop owns everything that is not
+docs/method.md §3 ("Time step and guards": after every step the Courant number, finite velocity and pressure and the
+C-HSMAC convergence are checked, and a violation stops the run naming the step, the time and the limit). The loop owns everything that is not
 physics: how many steps, when to stop, what to record (observers), and the guards:
 
 * Courant number of u^{n+1} above ``SolverSettings.courant_limit``  → :class:`CourantLimitExceeded`

@@ -94,7 +94,7 @@ class FluidWorkspace:
     predicted : ndarray (2, nx+2G, ny+2G)
         u* [m/s], ghosts filled.
     beta : ndarray (2, nx+1, ny+1)
-        Face coefficients 1/ρ_f [m³/kg].
+        Face coefficients β_f = 2/(ρ_L + ρ_R) of the mixture density on either side [m³/kg] (1/ρ_f in pure fluid).
     face_pressure_acceleration, face_body_acceleration : ndarray (2, nx+1, ny+1)
         a_p(p^{n+1}) and a_F [m/s²].
     pressure_acceleration, body_acceleration : ndarray (2, nx, ny)

@@ -3,7 +3,7 @@
 Full stress form with variable μ (no simplification to μ∇²u, which is wrong where μ varies),
 second-order conservative central differences (stencil in
 :mod:`mics_core.kernels.viscous_kernels`). The paper writes ∂/∂x_i in the outer derivative; it is
-∂/∂x_j (docs/method.md §5.3).
+∂/∂x_j (docs/method.md §2).
 
 **[choice] μ at faces**: arithmetic mean ½(μ_L + μ_R) by default (:attr:`FaceViscosity.ARITHMETIC`);
 the harmonic mean 2μ_Lμ_R/(μ_L + μ_R) (better for a sharp viscosity jump across the face normal) is

@@ -1,8 +1,9 @@
 """Fixed circular cylinder in a uniform stream: drag, lift and shedding (the paper's Fig. 1).
 
-A disc of diameter d is held fixed (``ParticleSet.fixed``) in a uniform stream U. The fluid force on it
-is eq. (15) of the paper, evaluated by the coupled step (:func:`mics_core.coupling.coupled_step`,
-docs/method.md §3 steps 5–8); with no mobile particle the DEM part is trivial. Reported, per step:
+A disc of diameter d is held fixed (``ParticleSet.fixed``) in a uniform stream U. The fluid force on it is the
+coupled step's (:func:`mics_core.coupling.coupled_step`): the constrained coupling's own force by default
+(docs/method.md §8b), eq. (15) of the paper with ``coupling_scheme: paper`` (§3 steps 5–8); with no mobile particle
+the DEM part is trivial. Reported, per step:
 
     C_d = 2 F_x / (ρ_f U² d),     C_l = 2 F_y / (ρ_f U² d),     Re = U d / ν,
 
@@ -47,7 +48,8 @@ Set-up [choices]
         - ``momentum_exchange`` — the momentum the rigid-motion step (step 8) removes from the grid
           in the cylinder's cells, per unit time: F = P / Δt with P = Σ_c α_c ρ_c ΔV (u_f,c − 0) taken from
           u_f^{n+1} before imposition (:func:`mics_core.particles.rigid_momentum_exchange`), plus the
-          change of the particle's own momentum (zero for a fixed particle);
+          change of the particle's own momentum (zero for a fixed particle). The constrained coupling has no
+          step 8 and reports its own force here, so under it ``momentum_exchange`` equals ``drag``;
         - ``drag_control_volume`` — the steady momentum balance of boxes around the cylinder at the end of
           the run (:func:`control_volume_force`), independent of how the particle is represented.
       Measured (docs/validation.md §4): the momentum exchange agrees with the control-volume balance
