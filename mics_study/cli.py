@@ -129,7 +129,7 @@ def run(
     for line in report.search_lines:
         typer.echo(f"threshold search: {line}")
     if report.busy:
-        typer.echo(f"{len(report.busy)} cases are being run by another process: {', '.join(report.busy)}")
+        typer.echo(f"{_count(len(report.busy), 'case')} being run by another process: {', '.join(report.busy)}")
     if report.failures:
         typer.echo(f"{len(report.failures)} failed cases:")
         for failure in report.failures:
@@ -174,9 +174,9 @@ def validate(
     count = spec_module.study_case_count(loaded.spec)
     typer.echo(f"{spec}: size estimate: {_size_line(loaded.spec)}")
     if loaded.spec.study_type == "threshold_search":
-        typer.echo(f"{spec}: valid threshold search '{loaded.spec.name}' over {count} groups")
+        typer.echo(f"{spec}: valid threshold search '{loaded.spec.name}' over {_count(count, 'group')}")
     else:
-        typer.echo(f"{spec}: valid study '{loaded.spec.name}' with {count} cases")
+        typer.echo(f"{spec}: valid study '{loaded.spec.name}' with {_count(count, 'case')}")
 
 
 def _size_line(study) -> str:
@@ -218,7 +218,7 @@ def plan(
     failed = sum(row["state"] == "failed" for row in rows)
     note = " (threshold search: further midpoints depend on these results)" if loaded.spec.study_type == "threshold_search" else ""
     typer.echo(f"size estimate: {_size_line(loaded.spec)}")
-    typer.echo(f"{len(rows)} cases: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
+    typer.echo(f"{_count(len(rows), 'case')}: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
 
 
 @app.command()
