@@ -1,9 +1,10 @@
 """Cost of the pressure solve: Bi-CGSTAB with each preconditioner on 48×40, 96×80, 192×160.
 
-    python benchmarks/pressure_solver.py [--repeats N]
+    python benchmarks/pressure_solver.py [--repeats N] [--boundaries channel|inlet-outflow]
 
-Density field: water (1000 kg/m³) holding eight discs of 2500 kg/m³ (density ratio 2.5), periodic
-channel (periodic x, no-slip floor and lid), domain 60 mm × 50 mm. Prints, per grid and
+Density field: water (1000 kg/m³) holding eight discs of 2500 kg/m³ (density ratio 2.5), domain 60 mm × 50 mm,
+either a periodic channel (periodic x, no-slip floor and lid; the default) or an inlet–outflow channel (uniform inlet
+of 0.1 m/s at x = 0, outflow at x = L, no-slip floor and lid: a Dirichlet pressure side). Prints, per grid and
 preconditioner:
 
 * one solve of ∇·(β∇φ) = b (random b) from φ = 0 to the relative residual 1e-3 (the default ε_φ)
@@ -24,7 +25,7 @@ import time
 import numpy as np
 
 from mics_core import pressure as P
-from mics_core.boundary import BoundaryConditions
+from mics_core.boundary import BoundaryConditions, Side
 from mics_core.grid import Grid
 from mics_core.linear.poisson import PoissonSolver
 from mics_core.parameters import FaceInterpolation, Preconditioner, PressureSettings
@@ -58,8 +59,11 @@ def best_time(function, repeats: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--boundaries", choices=("channel", "inlet-outflow"), default="channel")
     args = parser.parse_args()
-    boundaries = BoundaryConditions.periodic_channel()
+    boundaries = (BoundaryConditions.periodic_channel() if args.boundaries == "channel" else
+                  BoundaryConditions(Side.inlet(0.1), Side.outflow(), Side.no_slip(), Side.no_slip()))
+    print("boundaries:", args.boundaries)
     dt = 2e-4
     print("machine shared: timings are noisy (minimum of", args.repeats, "runs); iteration counts exact")
     print(f"{'grid':>9} {'precond':>9} | {'it@1e-3':>7} {'ms':>7} | {'it@1e-8':>7} {'ms':>7} {'ns/cell/it':>10} |"

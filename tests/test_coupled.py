@@ -53,7 +53,7 @@ def test_resting_disc_particle_equation_gravity_stays_put(scheme):
 def test_resting_disc_spurious_current_is_the_body_velocity_tolerance():
     """The constrained coupling's current around a resting grain (previous test) comes from the body-velocity
     iteration's force tolerance, not from the flow solve: at force_tolerance 1e-6 (100 times tighter) and a velocity
-    tolerance of 1e-5, measured drift 4e-10 d, fluid force −4.8e-9 F_G and largest speed 1.4e-8 √(g d) (against 1.1e-5
+    tolerance of 1e-5, measured drift 4e-10 d, fluid force −4.8e-9 F_G and largest speed 4.5e-8 √(g d) (against 1.1e-5
     F_G and 8.7e-5 √(g d) at the default; 1e-5 alone gives 1.1e-6 F_G and 8.6e-6 √(g d))."""
     tight = CouplingSettings(force_tolerance=1e-6, velocity_tolerance=1e-5)
     r = resting_disc(GravityPlacement.PARTICLE_EQUATION, time_step=2e-4, settle_time=0.04, hold_steps=1000,

@@ -78,7 +78,7 @@ def measure(cells: int, scheme: CouplingScheme, duration: float,
             advection_rate: AdvectionRate = AdvectionRate.SEMI_LAGRANGIAN,
             advective_viscous_limit: float = ADVECTIVE_VISCOUS_LIMIT) -> dict:
     path = result_path(cells, scheme, duration, wall_shear, viscous_number, sub_grid_viscous_number, advection_rate)
-    if path.exists():
+    if json_cache.reuse(path):
         return json.loads(path.read_text())
     r = run(case(cells, scheme, duration, wall_shear, viscous_number, sub_grid_viscous_number, advection_rate,
                  advective_viscous_limit))

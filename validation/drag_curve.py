@@ -146,7 +146,7 @@ def run_groups(names: list[str], only: list[str] | None = None) -> None:
         for name, case in all_groups[gname].items():
             if only and name not in only:
                 continue
-            if (RESULTS / f"{name}.json").exists():
+            if json_cache.reuse(RESULTS / f"{name}.json"):
                 print(f"[skip] {name}", flush=True)
                 continue
             print(f"[run ] {name}: {case.steps()} steps, Δt = {case.resolved_time_step():.4g} s", flush=True)

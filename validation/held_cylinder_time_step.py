@@ -270,7 +270,7 @@ def main() -> None:
         scheme = CouplingScheme(scheme_name)
         for den in args.kappas:
             path = OUT / (run_name(scheme, den, args) + ".json")
-            if path.exists():
+            if json_cache.reuse(path):
                 rec = json.loads(path.read_text())
                 print(f"loaded {path.name}", flush=True)
             else:

@@ -6,7 +6,9 @@ can be traced to the code that computed it; files written before this was so hav
 
 A file is written whole or not at all (a temporary file in the same directory, then ``os.replace``), so a script
 killed mid-write leaves either the previous state or the finished file, never a torn one that the next run would fail
-to read. Delete a file to recompute its run.
+to read. Delete a file to recompute its run, or run a script with ``MICS_RECOMPUTE=1`` in its environment to recompute
+every run it needs (each file is replaced when its run finishes): from a checkout, a script otherwise prints the
+committed results without running the solver.
 """
 
 from __future__ import annotations
@@ -14,10 +16,16 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+import os
 from typing import Any, Callable
 
 from mics_core.io import provenance
 from mics_study.files import atomic_write_bytes
+
+
+def reuse(path: Path) -> bool:
+    """Whether the cached run at ``path`` is read back: it exists and ``MICS_RECOMPUTE`` is not set (module docstring)."""
+    return Path(path).exists() and os.environ.get("MICS_RECOMPUTE", "") in ("", "0")
 
 
 def write(path: Path, document: Any, indent: int | None = 1) -> None:
@@ -35,7 +43,7 @@ def cached(path: Path, compute: Callable[[], Any], indent: int | None = 1,
     """The JSON document at ``path`` if it exists (and ``current(document)`` holds, when given: an older format is
     recomputed, and replaced only once the new one is finished); otherwise ``compute()``, written to ``path`` first."""
     path = Path(path)
-    if path.exists():
+    if reuse(path):
         document = json.loads(path.read_text())
         if current is None or current(document):
             return document

@@ -87,7 +87,7 @@ def measure(cells: int, scheme: CouplingScheme, placement: GravityPlacement, hol
     if wall_shear is not WallShearModel.CELL:
         tag += f"_{wall_shear.value}"
     path = RESULTS / f"onset_{scheme.value}_{placement.value}_c{cells}_hold{hold_time:g}{tag}.json"
-    if path.exists():
+    if json_cache.reuse(path):
         return json.loads(path.read_text())
     contact = ContactParameters(asperity_height=asperity_height * IncipientMotionCase().particle_diameter)
     result = run(IncipientMotionCase(cells_per_diameter=cells, gravity_placement=placement, coupling_scheme=scheme,

@@ -50,7 +50,7 @@ def _case(cells: int, asperity_height: float) -> IncipientMotionCase:
 def pore_series(cells: int, asperity_height: float) -> dict:
     """Run (or read the cached result) and return t/√(d/g), Δp_pore per snapshot and C1."""
     cache = RESULTS / f"pore_c{cells}_asperity{asperity_height:g}.json"
-    if cache.exists():
+    if json_cache.reuse(cache):
         return json.loads(cache.read_text())
     case = _case(cells, asperity_height)
     path = RESULTS / f"pore_c{cells}_asperity{asperity_height:g}.h5"

@@ -72,7 +72,7 @@ def measure(cells: int, kappa: float, offset: float, scheme: CouplingScheme,
         suffix += f"_{wall_shear.value}"
     name = f"{scheme.value}_c{cells}_k{round(1 / kappa)}_o{offset:g}{suffix}.json"
     path = RESULTS / name
-    if path.exists():
+    if json_cache.reuse(path):
         return json.loads(path.read_text())
     r = run(case(cells, kappa, offset, scheme, sub_grid_kappa, advection_rate, wall_shear))
     row = dict(scheme=scheme.value, cells=cells, kappa=kappa, offset=offset, maximum_reynolds=r.maximum_reynolds,

@@ -86,7 +86,7 @@ def stokes_limit(cells: int, reynolds: float, duration: float = 3.0) -> dict:
 
 def closed_box(cells: int) -> dict:
     cached = BOX_RESULTS / f"constrained_c{cells}_k12_o0.json"
-    if cached.exists():
+    if json_cache.reuse(cached):
         return json.loads(cached.read_text())
 
     def compute():
