@@ -343,30 +343,34 @@ def deepest_overlap(particles: ParticleSet, movable: np.ndarray, parameters: Con
     contact plane, and what it is between (``"discs 3 and 6"``, ``"disc 6 and the wall y = 0 m"``); (0, "") when
     nothing overlaps. δ and d as :class:`ContactReport` measures them (contact radii, minimum image on periodic axes;
     d the smaller contact diameter of the pair, the disc's for a wall). Pairs of two immovable particles are not
-    contacts of the DEM and are not looked at."""
-    radius = particles.radius + parameters.asperity_height
-    position = particles.position
-    origin, length, periodic = _domain(grid, boundaries)
+    contacts of the DEM and are not looked at. The pairs come from the DEM's cell-list search with no skin (linear in
+    the number of particles)."""
+    if particles.count == 0:
+        return 0.0, ""
+    radius = np.ascontiguousarray(particles.radius + parameters.asperity_height, dtype=np.float64)
     walls = contact_walls(grid, boundaries)
+    origin, length, periodic = _domain(grid, boundaries)
+    position = particles.position.copy()
+    immovable = np.ascontiguousarray(~np.asarray(movable, dtype=np.bool_))
+    ck.wrap_positions(position, immovable, origin, length, periodic)
+    first, second, _ = ck.build_candidates(position, radius, immovable, walls.on, walls.axis, walls.coord, walls.sign,
+                                           origin, length, periodic, 0.0)
     worst, between = 0.0, ""
-    for i in np.flatnonzero(movable):
-        difference = position - position[i]
-        for a in (0, 1):
-            if periodic[a]:
-                difference[:, a] -= length[a] * np.round(difference[:, a] / length[a])
-        distance = np.hypot(difference[:, 0], difference[:, 1])
-        ratio = (radius + radius[i] - distance) / (2.0 * np.minimum(radius, radius[i]))
-        ratio[i] = 0.0
-        ratio[movable & (np.arange(particles.count) < i)] = 0.0  # each movable pair once
-        j = int(np.argmax(ratio)) if ratio.size else 0
-        if ratio.size and ratio[j] > worst:
-            worst, between = float(ratio[j]), f"discs {min(i, j)} and {max(i, j)}"
-        for w in np.flatnonzero(walls.on):
+    for i, j in zip(first.tolist(), second.tolist()):
+        if j >= 0:
+            difference = position[j] - position[i]
+            for a in (0, 1):
+                if periodic[a]:
+                    difference[a] -= length[a] * np.round(difference[a] / length[a])
+            ratio = (radius[i] + radius[j] - math.hypot(difference[0], difference[1])) / (2.0 * min(radius[i], radius[j]))
+            where = f"discs {min(i, j)} and {max(i, j)}"
+        else:
+            w = -1 - j
             a = int(walls.axis[w])
-            gap = (position[i, a] - walls.coord[w]) * walls.sign[w]  # distance of the centre inside the wall
-            wall_ratio = (radius[i] - gap) / (2.0 * radius[i])
-            if wall_ratio > worst:
-                worst, between = float(wall_ratio), f"disc {i} and the wall {'xy'[a]} = {walls.coord[w]:g} m"
+            ratio = (radius[i] - (position[i, a] - walls.coord[w]) * walls.sign[w]) / (2.0 * radius[i])
+            where = f"disc {i} and the wall {'xy'[a]} = {walls.coord[w]:g} m"
+        if ratio > worst:
+            worst, between = float(ratio), where
     return worst, between
 
 

@@ -110,10 +110,11 @@ def run(
     except OSError as error:
         _echo_error(f"error: {error.filename or ''}: {error.strerror or error}")
         raise typer.Exit(CASE_FAILED) from None
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as interrupt:
         again = " ".join(["mics-study run", str(spec)] + (["--out", str(out)] if out is not None else [])
                          + (["--force"] if force else []))
-        _echo_error(f"interrupted: finished cases are kept (and in the tables), the cases that were running are left pending; "
+        tabulated = " (and in the tables)" if getattr(interrupt, "tables_rebuilt", False) else ""
+        _echo_error(f"interrupted: finished cases are kept{tabulated}, the cases that were running are left pending; "
                     f"`{again}` resumes them")
         raise typer.Exit(INTERRUPTED) from None
     for line in report.warnings:

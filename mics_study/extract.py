@@ -133,7 +133,7 @@ def derived_groups(case: Mapping[str, Any]) -> dict[str, float]:
     One definition each: the pressure drop is the core's (:func:`mics_core.cases.incipient_motion.pressure_drop`),
     the submerged weight, scales, Galileo number and grain size are :mod:`mics_core.cases.incipient_diagnostics`'.
     """
-    from mics_core.cases.incipient_motion import IncipientMotionCase, pressure_drop
+    from mics_core.cases.incipient_motion import pressure_drop_for
 
     d = float(case["particle_diameter"])
     s = float(case["specific_gravity"])
@@ -143,11 +143,10 @@ def derived_groups(case: Mapping[str, Any]) -> dict[str, float]:
     rho_s = s * rho_f
     excess = max(s, 1.0)  # (s − 1) clipped at 0, as before: no NaN for a (refused) neutrally buoyant grain
     grain = float(_diagnostics.dimensionless_grain_size(d, excess, nu, g))
-    scalars = IncipientMotionCase(particle_diameter=d, specific_gravity=s, fluid_density=rho_f, gravity=g,
-                                  pressure_drop_ratio=float(case["pressure_drop_ratio"]))
     return {
         "particle_density": rho_s,
-        "pressure_drop": pressure_drop(scalars),
+        # from the values alone: a case the core now refuses (s ≤ 1, in a study folder made before) still tabulates
+        "pressure_drop": pressure_drop_for(float(case["pressure_drop_ratio"]), s, rho_f, g, d),
         "grid_spacing": d / float(case["cells_per_diameter"]),
         "time_scale": _diagnostics.time_scale(d, g),
         "velocity_scale": _diagnostics.velocity_scale(d, g),

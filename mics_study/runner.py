@@ -302,10 +302,12 @@ def run_study(spec, *, directory: Path | None = None, source: str | None = None,
             planned_all = expand_study(spec)
             _write_plan(directory, spec, planned_all, swept)
             execute(planned_all, spec.name)
-    except KeyboardInterrupt:  # the cases that finished are kept: tabulate them before leaving (atomic writes)
+    except KeyboardInterrupt as interrupt:  # the finished cases are kept: tabulate them before leaving (atomic writes)
+        interrupt.tables_rebuilt = False
         if (directory / "plan.json").exists():
             with contextlib.suppress(Exception):
                 tables_module.build_tables(directory, [])
+                interrupt.tables_rebuilt = True
         raise
     _write_plan(directory, spec, planned_all, swept)
 
@@ -380,8 +382,10 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
     old_ids = [entry.get("case_id") for entry in previous["cases"] if isinstance(entry, dict)]
     new_ids = {case.case_id for case in planned}
     added = [case.case_id for case in planned if case.case_id not in set(old_ids)]
-    reused = [case_id for case_id in added if case_state(case_directory(directory, case_id)) == "done"]
-    new = [case_id for case_id in added if case_id not in set(reused)]
+    states = {case_id: case_state(case_directory(directory, case_id)) for case_id in added}
+    reused = [case_id for case_id in added if states[case_id] == "done"]
+    failed = [case_id for case_id in added if states[case_id] == "failed"]
+    new = [case_id for case_id in added if states[case_id] not in ("done", "failed")]
     orphaned = [case_id for case_id in old_ids if isinstance(case_id, str) and case_id not in new_ids
                 and case_directory(directory, case_id).exists() and case_state(case_directory(directory, case_id)) == "done"]
     if not added and not orphaned:
@@ -399,8 +403,10 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
                    if before.get(key) != after.get(key)]
         if changed:
             lines.append("the base case changed since the last run: " + "; ".join(changed[:10]) + (" …" if len(changed) > 10 else ""))
-    lines.append(f"{len(new)} of {len(planned)} cases are new and will be computed"
-                 + (f"; finished under an earlier plan and reused: {len(reused)}" if reused else ""))
+    lines.append(f"{len(new)} of {len(planned)} case{'' if len(planned) == 1 else 's'} "
+                 f"{'is' if len(new) == 1 else 'are'} new and will be computed"
+                 + (f"; finished under an earlier plan and reused: {len(reused)}" if reused else "")
+                 + (f"; failed under an earlier plan (run again only with --retry-failed): {len(failed)}" if failed else ""))
     if orphaned:
         shown = ", ".join(orphaned[:5]) + (" …" if len(orphaned) > 5 else "")
         lines.append(f"{len(orphaned)} finished cases of the previous plan are no longer in this study (orphaned: kept in "

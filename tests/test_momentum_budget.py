@@ -39,6 +39,9 @@ def test_the_budget_momentum_does_not_depend_on_a_fixed_discs_density():
     np.testing.assert_allclose(light.state.velocity, heavy.state.velocity, rtol=0, atol=1e-12)
     momentum = case_momentum_x(light)
     assert momentum > 0 and case_momentum_x(heavy) == pytest.approx(momentum, rel=1e-10)
+    # with every particle at rest it is computed as ρ_f Σ u ΔV: the same as the general formula
+    general = mixture_momentum(light.workspace.coverage, light.particles, light.state.velocity, light.fluid.density)
+    assert momentum == pytest.approx(float(general[0]), rel=1e-12)
     # the one-fluid sum, which counted the disc's density in its partly covered cells, does not
     old_light = domain_momentum_x(light.state.velocity, light.state.density, light.grid)
     old_heavy = domain_momentum_x(heavy.state.velocity, heavy.state.density, heavy.grid)
@@ -54,7 +57,12 @@ def test_the_budget_momentum_of_a_moving_disc_is_the_mixture_momentum():
 
 
 def test_the_paper_coupling_keeps_the_one_fluid_momentum():
-    simulation = CoupledSimulation(_channel([]).scene.with_changes(coupling_scheme="paper"))
-    simulation.run(steps=5)
-    assert case_momentum_x(simulation) == domain_momentum_x(simulation.state.velocity, simulation.state.density,
-                                                            simulation.grid)
+    """With a fixed disc of σ ≠ ρ_f, where the two sums differ (first test)."""
+    disc = Disc((0.012, 0.008), 0.0061, 2500.0, "fixed")
+    simulation = CoupledSimulation(_channel([disc], steps=1).scene.with_changes(coupling_scheme="paper"))
+    simulation.run(steps=20)
+    one_fluid = domain_momentum_x(simulation.state.velocity, simulation.state.density, simulation.grid)
+    assert case_momentum_x(simulation) == one_fluid
+    fluid_only = simulation.fluid.density * simulation.grid.interior(simulation.state.velocity[0]).sum() \
+        * simulation.grid.cell_volume
+    assert abs(one_fluid / fluid_only - 1) > 1e-3

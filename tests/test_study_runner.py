@@ -121,7 +121,7 @@ def test_ctrl_c_says_what_is_kept_and_how_to_resume(tmp_path, monkeypatch):
     monkeypatch.setattr(runner_module, "run_study", interrupted)
     result = run_cli(spec)
     assert result.exit_code == 130
-    assert "interrupted: finished cases are kept (and in the tables)" in result.output and f"mics-study run {spec}` resumes" in result.output
+    assert "interrupted: finished cases are kept, the cases" in result.output and f"mics-study run {spec}` resumes" in result.output
     result = run_cli(spec, "run", "--out", str(tmp_path / "elsewhere"), "--force")
     assert f"`mics-study run {spec} --out {tmp_path / 'elsewhere'} --force` resumes" in result.output
 
@@ -394,7 +394,7 @@ def test_ctrl_c_tabulates_the_cases_that_finished(tmp_path, monkeypatch):
     monkeypatch.setattr(backends, "run_case_task", interrupt_the_second)
     spec = study_file(tmp_path, "halfway", [0.8, 1.0], jobs=1)
     result = run_cli(spec)
-    assert result.exit_code == 130 and "interrupted: finished cases are kept" in result.output
+    assert result.exit_code == 130 and "interrupted: finished cases are kept (and in the tables)" in result.output
     summary = read_table(tmp_path / "runs-halfway" / "tables" / "summary.parquet")
     assert sorted(summary["status"]) == ["done", "pending"]
 
@@ -431,3 +431,16 @@ def test_status_names_a_running_cases_worker_and_case_process(tmp_path):
         stepping = cli.invoke(app, ["status", str(tmp_path / "runs-busy")])
     assert f"running {case.name} on node7 (worker pid 111, case process pid 222), starting" in starting.output
     assert "(worker pid 111, case process pid 222), forcing step 40/400" in stepping.output
+
+
+def test_a_case_failed_under_an_earlier_plan_is_not_called_new(tmp_path):
+    spec = study_file(tmp_path, "failedback", [1.0, 1.6], jobs=1)
+    assert run_cli(spec, "run_diverging").exit_code == 1
+    original = spec.read_text()
+    spec.write_text(original.replace("[1.0, 1.6]", "[1.0]"))
+    assert run_cli(spec, "run_diverging").exit_code == 0
+    spec.write_text(original)
+    back = run_cli(spec, "run_diverging")
+    expected = ("0 of 2 cases are new and will be computed; failed under an earlier plan (run again only with "
+                "--retry-failed): 1")
+    assert expected in back.stderr, back.stderr

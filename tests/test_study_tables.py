@@ -169,3 +169,12 @@ def test_soulsby_whitehouse_and_crossings():
     time = np.linspace(0.0, 1.0, 11)
     assert extract.first_upward_crossing(time, time - 0.35) == pytest.approx(0.35)
     assert math.isnan(extract.first_upward_crossing(time, -1 - time))
+
+
+def test_derived_groups_of_a_case_the_core_now_refuses_still_tabulate():
+    """A study folder made before s ≤ 1 was refused may hold such a (failed) case: its row is still built."""
+    from mics_study.extract import derived_groups
+
+    groups = derived_groups(dict(particle_diameter=0.01, specific_gravity=1.0, fluid_density=1000.0,
+                                 kinematic_viscosity=1e-6, gravity=9.8, pressure_drop_ratio=1.0, cells_per_diameter=8))
+    assert groups["pressure_drop"] == pytest.approx(98.0)

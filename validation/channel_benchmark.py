@@ -134,12 +134,13 @@ def main() -> None:
             if advection_rate is not AdvectionRate.SEMI_LAGRANGIAN:
                 label += f", A {advection_rate.value}"
             for cells, kappa in itertools.product(args.cells or [20], args.viscous_number or [1.0 / 12.0]):
-                if args.cached_only and not result_path(cells, scheme, args.duration, wall_shear, kappa, tau,
-                                                        advection_rate).exists():
+                path = result_path(cells, scheme, args.duration, wall_shear, kappa, tau, advection_rate)
+                if args.cached_only and not path.exists():
                     lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | not run |" + " |" * 12)
                     continue
-                r = measure(cells, scheme, args.duration, wall_shear, kappa, tau, advection_rate,
-                            args.advective_viscous_limit)
+                r = (json.loads(path.read_text()) if args.cached_only else  # never a run, whatever MICS_RECOMPUTE says
+                     measure(cells, scheme, args.duration, wall_shear, kappa, tau, advection_rate,
+                             args.advective_viscous_limit))
                 rel = {k: 100 * (r[k] / REFERENCE[k] - 1) for k in REFERENCE}
                 lines.append(f"| {label} | {cells} | 1/{1 / kappa:.0f} | {r['drag']:.4f} | {rel['drag']:+.2f} % | "
                              f"{r['lift']:.5f} | {rel['lift']:+.1f} % | {r['pressure_difference']:.5f} | "

@@ -7,8 +7,9 @@ can be traced to the code that computed it; files written before this was so hav
 A file is written whole or not at all (a temporary file in the same directory, then ``os.replace``), so a script
 killed mid-write leaves either the previous state or the finished file, never a torn one that the next run would fail
 to read. Delete a file to recompute its run, or run a script with ``MICS_RECOMPUTE=1`` in its environment to recompute
-every run it needs (each file is replaced when its run finishes): from a checkout, a script otherwise prints the
-committed results without running the solver.
+every run it needs, once each (each file is replaced when its run finishes): from a checkout, a script otherwise
+prints the committed results without running the solver. (A script's ``--cached-only`` listing, where it has one,
+still shows only what is on disk.)
 """
 
 from __future__ import annotations
@@ -23,9 +24,15 @@ from mics_core.io import provenance
 from mics_study.files import atomic_write_bytes
 
 
+_WRITTEN: set[Path] = set()
+"""Files this process wrote: read back even under ``MICS_RECOMPUTE`` (each run is recomputed once, not per request)."""
+
+
 def reuse(path: Path) -> bool:
-    """Whether the cached run at ``path`` is read back: it exists and ``MICS_RECOMPUTE`` is not set (module docstring)."""
-    return Path(path).exists() and os.environ.get("MICS_RECOMPUTE", "") in ("", "0")
+    """Whether the cached run at ``path`` is read back: it exists, and ``MICS_RECOMPUTE`` is not set or this process has
+    already recomputed it (module docstring)."""
+    path = Path(path).resolve()
+    return path.exists() and (os.environ.get("MICS_RECOMPUTE", "") in ("", "0") or path in _WRITTEN)
 
 
 def write(path: Path, document: Any, indent: int | None = 1) -> None:
@@ -36,6 +43,7 @@ def write(path: Path, document: Any, indent: int | None = 1) -> None:
     if isinstance(document, dict) and "provenance" not in document:
         document = {**document, "provenance": provenance()}
     atomic_write_bytes(Path(path), json.dumps(document, indent=indent).encode("utf-8"))
+    _WRITTEN.add(Path(path).resolve())
 
 
 def cached(path: Path, compute: Callable[[], Any], indent: int | None = 1,

@@ -375,11 +375,17 @@ def pocket_height(diameter: float, bed_diameter: float, asperity_height: float =
     return math.sqrt((0.5 * (diameter + bed_diameter) + 2.0 * asperity_height) ** 2 - (0.5 * bed_diameter) ** 2)
 
 
+def pressure_drop_for(ratio: float, specific_gravity: float, fluid_density: float, gravity: float,
+                      particle_diameter: float) -> float:
+    """ΔP = ratio · ρ_s g d [Pa], ρ_s = s ρ_f the particle density [kg/m³], |g| [m/s²], d [m] (docs/method.md §8
+    [choice]); ``ratio`` = 1 gives the unit ρ_s g d."""
+    return ratio * specific_gravity * fluid_density * gravity * particle_diameter
+
+
 def pressure_drop_of(case: IncipientMotionCase, ratio: float) -> float:
-    """ΔP = ratio · ρ_s g d [Pa] for a pressure-drop ratio (or wave amplitude) ``ratio`` [1], ρ_s the particle density
-    (docs/method.md §8 [choice]); ``ratio`` = 1 gives the unit ρ_s g d."""
-    particle_density = case.specific_gravity * case.fluid_density
-    return ratio * particle_density * case.gravity * case.particle_diameter
+    """ΔP = ratio · ρ_s g d [Pa] of the case's grain for a pressure-drop ratio (or wave amplitude) ``ratio`` [1]
+    (:func:`pressure_drop_for`)."""
+    return pressure_drop_for(ratio, case.specific_gravity, case.fluid_density, case.gravity, case.particle_diameter)
 
 
 def pressure_drop(case: IncipientMotionCase) -> float:
