@@ -217,7 +217,7 @@ def plan(
         typer.echo(f"{row['case_id']}  {row['state']:<8} {parameters}")
     done = sum(row["state"] == "done" for row in rows)
     failed = sum(row["state"] == "failed" for row in rows)
-    note = " (threshold search: further midpoints depend on these results)" if loaded.spec.study_type == "threshold_search" else ""
+    note = " (threshold search: the next points of the search depend on these results)" if loaded.spec.study_type == "threshold_search" else ""
     typer.echo(f"size estimate: {_size_line(loaded.spec)}")
     typer.echo(f"{_count(len(rows), 'case')}: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
 
