@@ -132,7 +132,7 @@ def run(
     if report.busy:
         typer.echo(f"{_count(len(report.busy), 'case')} being run by another process: {', '.join(report.busy)}")
     if report.failures:
-        typer.echo(f"{len(report.failures)} failed cases:")
+        typer.echo(f"{_count(len(report.failures), 'failed case')}:")
         for failure in report.failures:
             parameters = ", ".join(f"{k}={v}" for k, v in failure.parameters.items())
             parameters = f" ({parameters})" if parameters else ""

@@ -143,7 +143,7 @@ def test_diverging_case_is_isolated_and_reported(tmp_path):
     spec = study_file(tmp_path, "diverge", [0.8, 1.0, 1.6, 1.2], jobs=2, isolation="subprocess")
     result = run_cli(spec, "run_diverging")
     assert result.exit_code == 1, result.output
-    assert "1 failed cases:" in result.output
+    assert "1 failed case:" in result.output
     failed_line = next(line for line in result.output.splitlines() if "[diverged]" in line)
     assert "pressure_drop_ratio=1.6" in failed_line and "step 137" in failed_line
     directory = tmp_path / "runs-diverge"
