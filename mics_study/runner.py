@@ -281,7 +281,7 @@ def run_study(spec, *, directory: Path | None = None, source: str | None = None,
 
             def execute_round(planned: list) -> dict[str, tuple[str, Any]]:
                 _write_plan(directory, spec, list({**all_cases, **{c.case_id: c for c in planned}}.values()), swept)
-                execute(planned, f"{spec.name} (bisection)")
+                execute(planned, f"{spec.name} ({spec.search.method} search)")
                 outcomes = {}
                 for case in planned:
                     files = CaseFiles(case_directory(directory, case.case_id))
