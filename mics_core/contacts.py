@@ -96,7 +96,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .boundary import BoundaryConditions, BoundaryKind
-from .grid import Grid
+from .grid import Grid, minimum_image
 from .kernels import contact_kernels as ck
 from .parameters import ContactEnd, ContactParameters
 from .state import ParticleSet, same_values
@@ -358,11 +358,8 @@ def deepest_overlap(particles: ParticleSet, movable: np.ndarray, parameters: Con
     worst, between = 0.0, ""
     for i, j in zip(first.tolist(), second.tolist()):
         if j >= 0:
-            difference = position[j] - position[i]
-            for a in (0, 1):
-                if periodic[a]:
-                    difference[a] -= length[a] * np.round(difference[a] / length[a])
-            ratio = (radius[i] + radius[j] - math.hypot(difference[0], difference[1])) / (2.0 * min(radius[i], radius[j]))
+            dx, dy = (minimum_image(position[j, a] - position[i, a], length[a] if periodic[a] else None) for a in (0, 1))
+            ratio = (radius[i] + radius[j] - math.hypot(dx, dy)) / (2.0 * min(radius[i], radius[j]))
             where = f"discs {min(i, j)} and {max(i, j)}"
         else:
             w = -1 - j

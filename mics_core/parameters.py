@@ -108,11 +108,8 @@ class FluidProperties:
     def __post_init__(self) -> None:
         require_positive(self, "density", "kg/m³")
         require_positive(self, "kinematic_viscosity", "m²/s")
-        try:
-            gravity = tuple(float(g) for g in self.gravity)
-        except (TypeError, ValueError):
-            gravity = ()
-        if not (len(gravity) == 2 and all(math.isfinite(g) for g in gravity)):
+        gravity = number_pair(self.gravity)
+        if gravity is None or not all(math.isfinite(g) for g in gravity):
             raise ValueError(f"FluidProperties.gravity must be two finite numbers [m/s²], got {self.gravity!r}")
         object.__setattr__(self, "gravity", gravity)
 
@@ -220,6 +217,15 @@ class SolverSettings:
             raise ValueError(f"SolverSettings.pressure must be a PressureSettings, got {self.pressure!r}")
         for name in ("courant_limit", "viscous_limit", "advective_viscous_limit"):
             require_positive(self, name, "1", allow_infinite=True)  # an infinite limit switches its guard off
+
+
+def number_pair(value) -> tuple[float, float] | None:
+    """``value`` as two floats (x, y), or None if it is not a sequence of exactly two numbers."""
+    try:
+        pair = tuple(float(component) for component in value)
+    except (TypeError, ValueError):
+        return None
+    return pair if len(pair) == 2 else None
 
 
 def require_positive(settings, name: str, unit: str, allow_zero: bool = False, allow_infinite: bool = False,

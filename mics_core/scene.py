@@ -30,7 +30,7 @@ from .boundary import BoundaryConditions
 from .coupling import CouplingScheme
 from .forcing import Forcing
 from .grid import Grid
-from .parameters import ContactParameters, FluidProperties, SolverSettings, require_enums
+from .parameters import ContactParameters, FluidProperties, SolverSettings, number_pair, require_enums
 from .rigid_constraint import CouplingSettings
 from .state import FlowState, ParticleSet
 
@@ -65,11 +65,8 @@ class Disc:
     def __post_init__(self) -> None:
         for name, unit in (("position", "m"), ("velocity", "m/s")):
             value = getattr(self, name)
-            try:
-                pair = tuple(float(component) for component in value)
-            except (TypeError, ValueError):
-                pair = ()
-            if len(pair) != 2:
+            pair = number_pair(value)
+            if pair is None:
                 raise ValueError(f"Disc.{name} must be two numbers (x, y) [{unit}] (the discs are 2-D), got {value!r}")
             object.__setattr__(self, name, pair)
         require_enums(self)

@@ -15,6 +15,7 @@ from typing import Optional
 import typer
 
 from . import registry, runner, spec as spec_module
+from .models import count_of
 
 app = typer.Typer(
     name="mics-study",
@@ -31,11 +32,6 @@ INTERRUPTED = 130
 """Exit code of a run stopped by Ctrl-C (SIGINT), as a shell reports a process killed by it (128 + 2)."""
 
 CASE_TYPE_HELP = f"With --case: the case type, one of {', '.join(registry.CASE_TYPES)} (default {registry.DEFAULT_CASE_TYPE})."
-
-
-def _count(number, noun: str) -> str:
-    """``1 case``, ``3 cases``."""
-    return f"{number} {noun}{'' if number == 1 else 's'}"
 
 
 def _standalone_case_type(case: bool, case_type: str | None, study_note: str) -> str:
@@ -123,16 +119,16 @@ def run(
         typer.echo(f"{report.name}: all {report.total} cases already finished ({report.already_done} done, "
                    f"{len(report.failures)} failed); nothing new to run. Directory: {report.directory}")
     else:
-        typer.echo(f"{report.name}: ran {_count(report.ran, 'case')} in {report.elapsed_seconds:.1f} s ({report.succeeded} done, "
+        typer.echo(f"{report.name}: ran {count_of(report.ran, 'case')} in {report.elapsed_seconds:.1f} s ({report.succeeded} done, "
                    f"{report.ran - report.succeeded} failed); {report.already_done} already done. Directory: {report.directory}")
     if report.tables_rebuilt_stale and not report.tables_error:
         typer.echo("the tables were out of date (or unreadable) and have been rebuilt from the case directories")
     for line in report.search_lines:
         typer.echo(f"threshold search: {line}")
     if report.busy:
-        typer.echo(f"{_count(len(report.busy), 'case')} being run by another process: {', '.join(report.busy)}")
+        typer.echo(f"{count_of(len(report.busy), 'case')} being run by another process: {', '.join(report.busy)}")
     if report.failures:
-        typer.echo(f"{_count(len(report.failures), 'failed case')}:")
+        typer.echo(f"{count_of(len(report.failures), 'failed case')}:")
         for failure in report.failures:
             parameters = ", ".join(f"{k}={v}" for k, v in failure.parameters.items())
             parameters = f" ({parameters})" if parameters else ""
@@ -175,9 +171,9 @@ def validate(
     count = spec_module.study_case_count(loaded.spec)
     typer.echo(f"{spec}: size estimate: {_size_line(loaded.spec)}")
     if loaded.spec.study_type == "threshold_search":
-        typer.echo(f"{spec}: valid threshold search '{loaded.spec.name}' over {_count(count, 'group')}")
+        typer.echo(f"{spec}: valid threshold search '{loaded.spec.name}' over {count_of(count, 'group')}")
     else:
-        typer.echo(f"{spec}: valid study '{loaded.spec.name}' with {_count(count, 'case')}")
+        typer.echo(f"{spec}: valid study '{loaded.spec.name}' with {count_of(count, 'case')}")
 
 
 def _size_line(study) -> str:
@@ -219,7 +215,7 @@ def plan(
     failed = sum(row["state"] == "failed" for row in rows)
     note = " (threshold search: the next points of the search depend on these results)" if loaded.spec.study_type == "threshold_search" else ""
     typer.echo(f"size estimate: {_size_line(loaded.spec)}")
-    typer.echo(f"{_count(len(rows), 'case')}: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
+    typer.echo(f"{count_of(len(rows), 'case')}: {done} already done, {failed} failed, {len(rows) - done - failed} to run{note}")
 
 
 @app.command()
@@ -234,14 +230,14 @@ def status(directory: Path = typer.Argument(..., help="Study directory.")) -> No
         _echo_error(f"error: {error}")
         raise typer.Exit(SPEC_ERROR) from None
     counts = summary["counts"]
-    typer.echo(f"{summary['study']}: {_count(summary['total'], 'case')} — " + ", ".join(f"{counts[k]} {k}" for k in ("done", "failed", "running", "pending")))
+    typer.echo(f"{summary['study']}: {count_of(summary['total'], 'case')} — " + ", ".join(f"{counts[k]} {k}" for k in ("done", "failed", "running", "pending")))
     for item in summary["running"]:
         worker = f"worker pid {item['pid']}" + (f", case process pid {item['case_pid']}" if item.get("case_pid") else "")
         where = (f"{item['phase'] + ' ' if item.get('phase') else ''}step {item['step']}/{item['total']}"
                  if item.get("step") is not None else "starting (no progress reported yet)")
         typer.echo(f"  running {item['case_id']} on {item['host']} ({worker}), {where}")
     for item in summary["failures"]:
-        typer.echo(spec_module.cap_line(f"  failed {item['case_id']} [{item['kind']}] after {_count(item['attempts'], 'attempt')}: {item['message']}"))
+        typer.echo(spec_module.cap_line(f"  failed {item['case_id']} [{item['kind']}] after {count_of(item['attempts'], 'attempt')}: {item['message']}"))
     search = summary.get("search")
     if search:
         for group in search.get("groups", []):

@@ -145,6 +145,11 @@ MAX_MESSAGE_LENGTH = 500
 """Longest line a validation message may have [characters]; longer ones are cut with '… (N more characters)'."""
 
 
+def count_of(number: int, noun: str) -> str:
+    """``1 case``, ``3 cases``: a count and its noun for the service's messages."""
+    return f"{number} {noun}{'' if number == 1 else 's'}"
+
+
 def cap_line(text: str, limit: int = MAX_MESSAGE_LENGTH) -> str:
     """One line of at most ``limit`` characters (newlines replaced, the rest cut and counted)."""
     text = " ".join(str(text).splitlines())

@@ -64,6 +64,7 @@ from .files import (  # noqa: F401 - re-exported
     save_time_series,
     set_aside_corrupt,
 )
+from .models import count_of
 from .sweep import expand_study, make_case, swept_paths
 
 
@@ -381,7 +382,8 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
         return []
     old_ids = [entry.get("case_id") for entry in previous["cases"] if isinstance(entry, dict)]
     new_ids = {case.case_id for case in planned}
-    added = [case.case_id for case in planned if case.case_id not in set(old_ids)]
+    previous_ids = set(old_ids)
+    added = [case.case_id for case in planned if case.case_id not in previous_ids]
     states = {case_id: case_state(case_directory(directory, case_id)) for case_id in added}
     reused = [case_id for case_id in added if states[case_id] == "done"]
     failed = [case_id for case_id in added if states[case_id] == "failed"]
@@ -403,8 +405,7 @@ def plan_changes(directory: Path, spec, planned: list) -> list[str]:
                    if before.get(key) != after.get(key)]
         if changed:
             lines.append("the base case changed since the last run: " + "; ".join(changed[:10]) + (" …" if len(changed) > 10 else ""))
-    lines.append(f"{len(new)} of {len(planned)} case{'' if len(planned) == 1 else 's'} "
-                 f"{'is' if len(new) == 1 else 'are'} new and will be computed"
+    lines.append(f"{len(new)} of {count_of(len(planned), 'case')} {'is' if len(new) == 1 else 'are'} new and will be computed"
                  + (f"; finished under an earlier plan and reused: {len(reused)}" if reused else "")
                  + (f"; failed under an earlier plan (run again only with --retry-failed): {len(failed)}" if failed else ""))
     if orphaned:
